@@ -1,0 +1,91 @@
+"""The cut-off ζ, the regularised surface delta and Heaviside (paper §2.2 eq 21 and §3.1).
+
+ζ(r) = ½(1 + cos πr) on [−1, 1], 0 elsewhere; ∫ζ = 1. With a half-width ε (default 1.5 Δx,
+§3.1) a surface integral ∫_Γ f ds is approximated by the volume integral ∫_Q f δ_ε dx (eq 21)
+with one of two deltas:
+
+* ``"eq21"``: δ_ε = |∇φ| (1/ε) ζ(φ/ε), the form of the lemma (eq 21);
+* ``"renormalised"`` (default, §3.1): δ_ε = (1/ε) ζ(φ/(|∇φ| ε)), which measures the distance
+  to the interface by φ/|∇φ| and so stays a good delta when φ drifts from a distance function
+  during a run (no redistancing is done).
+
+Both tend to the surface measure as ε → 0 and coincide when φ is a signed distance.
+The matching Heaviside is H_ε(s) = ∫_{-∞}^{s} ζ = ½(1 + s + sin(πs)/π) on [−1, 1], so that
+d/dφ H_ε(φ/ε) = (1/ε) ζ(φ/ε); the enclosed volume is ∫(1 − H_ε) dx.
+
+Why ε = 1.5 Δx: the Fourier transform of ζ, sin(ω)/ω · π²/(π² − ω²), vanishes at ω = 2πmε/Δx
+for every integer m ≠ 0 when ε/Δx is a half-integer, so the discrete sum Σ Δx (1/ε)ζ(x_j/ε)
+equals 1 exactly for any offset of a grid-aligned plane.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vesiflow import levelset
+from vesiflow.grid import Grid
+
+__all__ = ["EPSILON_CELLS", "DELTA_FORMS", "epsilon", "cutoff", "cutoff_integral", "delta", "heaviside"]
+
+#: Default half-width of the regularised delta in cells, ε = 1.5 Δx (§3.1).
+EPSILON_CELLS = 1.5
+DELTA_FORMS = ("renormalised", "eq21")
+
+
+def epsilon(grid: Grid, eps: float | None = None) -> float:
+    """The delta half-width: ``eps`` if given (must be > 0), else 1.5·grid.dx (§3.1)."""
+    if eps is None:
+        return EPSILON_CELLS * grid.dx
+    eps = float(eps)
+    if not (np.isfinite(eps) and eps > 0):
+        raise ValueError(f"eps must be a finite positive length, got {eps}")
+    return eps
+
+
+def cutoff(r: np.ndarray) -> np.ndarray:
+    """ζ(r) = ½(1 + cos πr) for |r| ≤ 1, else 0 (§3.1)."""
+    r = np.asarray(r, dtype=np.float64)
+    return np.where(np.abs(r) <= 1.0, 0.5 * (1.0 + np.cos(np.pi * np.clip(r, -1.0, 1.0))), 0.0)
+
+
+def cutoff_integral(r: np.ndarray) -> np.ndarray:
+    """∫_{-∞}^{r} ζ = ½(1 + r + sin(πr)/π) on [−1, 1], 0 below, 1 above."""
+    r = np.clip(np.asarray(r, dtype=np.float64), -1.0, 1.0)
+    return 0.5 * (1.0 + r + np.sin(np.pi * r) / np.pi)
+
+
+def _check_form(form: str) -> str:
+    if form not in DELTA_FORMS:
+        raise ValueError(f"delta form must be one of {DELTA_FORMS}, got {form!r}")
+    return form
+
+
+def _scaled_distance(phi: np.ndarray, grid: Grid, eps: float, form: str, norm: np.ndarray | None):
+    """φ/ε (eq 21) or φ/(|∇φ| ε) (renormalised), and |∇φ|."""
+    if norm is None:
+        norm = levelset.grad_norm(phi, grid)
+    if form == "eq21":
+        return phi / eps, norm
+    return phi / (np.maximum(norm, levelset.GRAD_FLOOR) * eps), norm
+
+
+def delta(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "renormalised",
+          grad_norm: np.ndarray | None = None) -> np.ndarray:
+    """Regularised surface delta δ_ε, shape ``grid.shape`` (eq 21 or §3.1, see module doc).
+
+    ``grad_norm`` may pass a precomputed |∇φ| to avoid recomputing it.
+    """
+    phi = levelset._check_scalar(phi, grid)
+    eps = epsilon(grid, eps)
+    s, norm = _scaled_distance(phi, grid, eps, _check_form(form), grad_norm)
+    zeta = cutoff(s) / eps
+    return norm * zeta if form == "eq21" else zeta
+
+
+def heaviside(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "renormalised",
+              grad_norm: np.ndarray | None = None) -> np.ndarray:
+    """Regularised Heaviside H_ε, 0 inside (φ < −ε), 1 outside, matching :func:`delta`."""
+    phi = levelset._check_scalar(phi, grid)
+    eps = epsilon(grid, eps)
+    s, _ = _scaled_distance(phi, grid, eps, _check_form(form), grad_norm)
+    return cutoff_integral(s)

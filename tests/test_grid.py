@@ -1,0 +1,42 @@
+import numpy as np
+import pytest
+
+from vesiflow.grid import MIN_CELLS, Grid
+
+
+def test_cubic_default_box():
+    g = Grid(32)
+    assert g.shape == (32, 32, 32)
+    assert g.spacing == (1 / 32,) * 3 and g.dx == 1 / 32
+    np.testing.assert_allclose(g.x, (np.arange(32) + 0.5) / 32, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(g.faces(2), np.arange(33) / 32, rtol=0, atol=1e-15)
+    assert g.cell_volume == pytest.approx(1 / 32 ** 3, rel=1e-15)
+    X, Y, Z = g.mesh()
+    assert X.shape == g.shape and X[3, 0, 0] == g.x[3] and Y[0, 5, 0] == g.y[5] and Z[0, 0, 7] == g.z[7]
+
+
+def test_anisotropic_grid_and_box():
+    g = Grid((16, 20, 8), lower=(0, -1, 0), upper=(1, 1, 2))
+    assert g.shape == (16, 20, 8)
+    assert g.spacing == pytest.approx((1 / 16, 0.1, 0.25))
+    assert g.dx == pytest.approx(0.25) and not g.is_uniform
+    np.testing.assert_allclose(g.center, [0.5, 0.0, 1.0])
+
+
+def test_coords_and_attrs_round_trip():
+    xr = pytest.importorskip("xarray")
+    g = Grid((16, 12, 10))
+    da = xr.DataArray(np.zeros(g.shape), dims=("x", "y", "z"), coords=g.coords)
+    assert da.x.attrs["long_name"] and da.x.attrs["units"] == "1"
+    assert Grid.from_attrs(g.to_attrs()) == g
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"n": MIN_CELLS - 1}, "too small"),
+    ({"n": 16.5}, "must be an integer"),
+    ({"n": (16, 16)}, "sequence of 3"),
+    ({"n": 16, "lower": 1.0, "upper": 0.0}, "lower < upper"),
+])
+def test_bad_grid(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Grid(**kwargs)
