@@ -50,8 +50,9 @@ def cutoff(r: np.ndarray) -> np.ndarray:
 
 def cutoff_integral(r: np.ndarray) -> np.ndarray:
     """∫_{-∞}^{r} ζ = ½(1 + r + sin(πr)/π) on [−1, 1], 0 below, 1 above."""
-    r = np.clip(np.asarray(r, dtype=np.float64), -1.0, 1.0)
-    return 0.5 * (1.0 + r + np.sin(np.pi * r) / np.pi)
+    r = np.asarray(r, dtype=np.float64)
+    inside = 0.5 * (1.0 + r + np.sin(np.pi * np.clip(r, -1.0, 1.0)) / np.pi)
+    return np.where(r <= -1.0, 0.0, np.where(r >= 1.0, 1.0, inside))
 
 
 def _check_form(form: str) -> str:
