@@ -1,0 +1,143 @@
+"""netCDF input/output: CF-style attributes, provenance, atomic writes.
+
+Every dataset vesiflow writes carries ``long_name`` and ``units`` on each variable and
+coordinate, and global attributes ``vesiflow_version``, ``git_commit``, ``created`` and
+``config`` (the full resolved parameters as JSON). Files are written to a temporary name in the
+same directory and renamed when complete, so a file at the final name is always whole.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import logging
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import xarray as xr
+
+from vesiflow.grid import Grid
+
+__all__ = ["logged", "provenance", "write_netcdf", "grid_dataset", "level_set_variable", "grid_from_dataset"]
+
+
+def _git_commit() -> str:
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
+        if out.returncode == 0:
+            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+                                   capture_output=True, text=True, timeout=5).stdout.strip()
+            return out.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return "unknown"
+
+
+def _jsonable(value: Any):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if hasattr(value, "__dataclass_fields__"):
+        return {k: _jsonable(getattr(value, k)) for k in value.__dataclass_fields__}
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def provenance(config: Mapping | None = None) -> dict:
+    """Global attributes: package version, git commit, creation time and the resolved config (JSON)."""
+    from vesiflow import __version__
+
+    return {
+        "Conventions": "CF-1.10",
+        "vesiflow_version": __version__,
+        "git_commit": _git_commit(),
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "config": json.dumps(_jsonable(config or {}), sort_keys=True),
+        "references": "T. Milcent, Shape derivative of the Willmore functional and applications to "
+                      "equilibrium shapes of vesicles, INRIA RR-7539 (2011)",
+    }
+
+
+def grid_dataset(grid: Grid) -> xr.Dataset:
+    """An empty dataset with the grid's cell-centre coordinates and its description in attributes."""
+    ds = xr.Dataset(coords=grid.coords)
+    ds.attrs.update(grid.to_attrs())
+    return ds
+
+
+def grid_from_dataset(ds: xr.Dataset) -> Grid:
+    return Grid.from_attrs(ds.attrs)
+
+
+def level_set_variable(phi: np.ndarray, dtype=np.float64) -> xr.Variable:
+    return xr.Variable(("x", "y", "z"), np.asarray(phi, dtype=dtype),
+                       {"long_name": "level set function (signed distance at t = 0), negative inside the vesicle",
+                        "units": "1"})
+
+
+def write_netcdf(ds: xr.Dataset, path: str | os.PathLike, compress: bool = True) -> Path:
+    """Write ``ds`` to ``path`` atomically (temporary file in the same directory, then rename).
+
+    Floating 3D fields are zlib-compressed when ``compress``. Raises ``OSError`` with the path on
+    failure; a previous file at ``path`` is left untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    encoding = {}
+    if compress:
+        for name, var in ds.data_vars.items():
+            if var.ndim >= 3 and np.issubdtype(var.dtype, np.floating):
+                encoding[name] = {"zlib": True, "complevel": 4}
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+@contextlib.contextmanager
+def logged(path: str | os.PathLike, level: int = logging.INFO):
+    """Send vesiflow's log records and warnings to ``path`` for the duration of the block.
+
+    An exception raised inside the block is logged with its traceback, then re-raised, so a
+    failed Snakemake job leaves the reason in its log file.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path, mode="w")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger("vesiflow")
+    old_level = root.level
+    root.addHandler(handler)
+    root.setLevel(level)
+    warnings_logger = logging.getLogger("py.warnings")
+    warnings_logger.addHandler(handler)
+    logging.captureWarnings(True)
+    try:
+        yield root
+    except BaseException:
+        root.exception("failed")
+        raise
+    finally:
+        logging.captureWarnings(False)
+        warnings_logger.removeHandler(handler)
+        root.removeHandler(handler)
+        root.setLevel(old_level)
+        handler.close()
