@@ -1,0 +1,114 @@
+"""Typed model and run parameters with the paper's defaults (§3.1–3.2) and their validation.
+
+Every field is checked on construction; a bad value raises ``ValueError`` naming the field, the
+value and the allowed range. ``Params.from_dict`` refuses unknown keys.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Mapping
+
+__all__ = ["Params"]
+
+_CHOICES = {
+    "delta_form": ("renormalised", "eq21"),
+    "elastic_form": ("variational", "direct"),
+    "transport_scheme": ("euler", "ssp-rk3"),
+    "boundary": ("wall", "periodic"),
+    "time_stepping": ("explicit",),
+}
+
+# (lower, upper, lower_inclusive, upper_inclusive) for numeric fields; None = unbounded
+_RANGES = {
+    "Re": (0.0, None, False, False),
+    "We": (0.0, None, False, False),
+    "Wc": (0.0, None, False, False),
+    "alpha": (0.0, None, False, False),
+    "lam": (0.0, None, True, False),
+    "c0": (None, None, False, False),
+    "eps_cells": (0.5, 4.0, True, True),
+    "t_end": (0.0, None, False, False),
+    "dt": (0.0, None, False, False),
+    "dt_safety": (0.0, 1.0, False, True),
+    "cfl": (0.0, 1.0, False, True),
+    "output_interval": (0.0, None, False, False),
+    "diagnostics_every": (1, None, True, False),
+    "max_steps": (1, None, True, False),
+    "equilibrium_tol": (0.0, None, False, False),
+    "area_constraint": (0.0, None, True, False),
+}
+
+
+def _range_text(lo, hi, lo_inc, hi_inc) -> str:
+    left = "(-inf" if lo is None else ("[" if lo_inc else "(") + f"{lo:g}"
+    right = "inf)" if hi is None else f"{hi:g}" + ("]" if hi_inc else ")")
+    return f"{left}, {right}"
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of a run. Defaults are the paper's (§3.2): Re = 0.01, We = 1e-4, Wc = 0.3,
+    α = λ = 1, c0 = 0, ε = 1.5 Δx, renormalised delta, zero-velocity walls.
+
+    Optional fields (``dt``, ``output_interval``, ``max_steps``, ``equilibrium_tol``) are ``None``
+    when unset: ``dt=None`` means the largest stable step (see the stepping module).
+    """
+
+    Re: float = 0.01
+    We: float = 1e-4
+    Wc: float = 0.3
+    alpha: float = 1.0
+    lam: float = 1.0
+    c0: float = 0.0
+    eps_cells: float = 1.5
+    delta_form: str = "renormalised"
+    elastic_form: str = "variational"
+    transport_scheme: str = "euler"
+    boundary: str = "wall"
+    time_stepping: str = "explicit"
+    t_end: float = 4.5
+    dt: float | None = None
+    dt_safety: float = 0.5
+    cfl: float = 0.5
+    output_interval: float | None = None
+    diagnostics_every: int = 10
+    max_steps: int | None = None
+    equilibrium_tol: float | None = None
+    area_constraint: float = 0.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in _CHOICES:
+                if value not in _CHOICES[f.name]:
+                    raise ValueError(f"{f.name} = {value!r} is not allowed; choose one of {_CHOICES[f.name]}")
+                continue
+            if value is None:
+                if f.default is not None:
+                    raise ValueError(f"{f.name} must be set (no default of None)")
+                continue
+            lo, hi, lo_inc, hi_inc = _RANGES[f.name]
+            integer = f.name in ("diagnostics_every", "max_steps")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and int(value) != value):
+                kind = "an integer" if integer else "a number"
+                raise ValueError(f"{f.name} must be {kind}, got {value!r}")
+            ok = math.isfinite(value)
+            ok = ok and (lo is None or (value >= lo if lo_inc else value > lo))
+            ok = ok and (hi is None or (value <= hi if hi_inc else value < hi))
+            if not ok:
+                raise ValueError(f"{f.name} = {value!r} is out of range; allowed {_range_text(lo, hi, lo_inc, hi_inc)}")
+            object.__setattr__(self, f.name, int(value) if integer else float(value))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any] | None) -> "Params":
+        d = dict(d or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {unknown}; known parameters are {sorted(known)}")
+        return cls(**d)
