@@ -1,0 +1,8 @@
+# Tiny end-to-end sweep for CI: two cases on a 16^3 grid.
+grid:
+  n: 16
+sweep:
+  oblate: [0.9]
+  prolate: [0.9]
+shape:
+  equivalent_radius: 0.18
