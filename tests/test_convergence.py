@@ -3,8 +3,11 @@
 Exact values are closed forms (vesiflow.shapes.geometry) and, for ∫H² dS of a spheroid, a 1D
 quadrature of its principal curvatures. Measured at N = 32, 64, 128 (bench/geometry_convergence.py):
 
-  paper ellipsoid (c = 0.1 = 3.2 cells at 32³)   orders S 2.9/2.4, V 2.2/2.0, τ 2.6/2.2, e 1.5/2.6
-  spheroid a = b = 0.3, c = 0.2                   orders V 2.00/2.00, τ 1.9/1.7, e 1.6/1.8
+  paper ellipsoid (c = 0.1 = 3.2 cells at 32³), corrected S, V, τ (vesiflow.integrals):
+      relative errors S -5.3e-3, 4.0e-4, 4.6e-5; V 1.7e-3, 1.0e-5, -5.1e-7; τ 9.8e-3, -5.9e-4, -6.9e-5
+      orders S 3.7/3.1, V 7.4/4.3, τ 4.1/3.1; e (plain ∫H²) -1.6e-1, -5.6e-2, -9.4e-3: 1.5/2.6
+  spheroid a = b = 0.3, c = 0.2: corrected |dV/V| ≤ 1e-5, |dS/S| ≤ 3e-4 (no rate: see
+      test_integrals.test_corrected_integrals_accuracy); plain V order 2.00/2.00; e 1.6/1.8
 """
 
 import numpy as np
@@ -33,8 +36,10 @@ def errors(axes, ns=NS):
     for n in ns:
         grid = vf.Grid(n)
         phi = vf.shapes.ellipsoid(grid, a=a, b=b, c=c)
-        rows.append([vf.area(phi, grid) / info.area - 1, vf.volume(phi, grid) / info.volume - 1,
-                     vf.reduced_volume(phi, grid) / info.tau - 1, vf.willmore_energy(phi, grid)])
+        s, v = vf.integrals.area_and_volume(phi, grid)
+        rows.append([s / info.area - 1, v / info.volume - 1,
+                     vf.integrals.tau_from_area_volume(s, v) / info.tau - 1, vf.willmore_energy(phi, grid),
+                     vf.volume(phi, grid, corrected=False) / info.volume - 1])
     return info, np.array(rows)
 
 
@@ -57,8 +62,10 @@ def test_paper_ellipsoid_second_order(paper_ellipsoid):
     e_exact = spheroid_willmore(0.35, 0.1)
     err_e = rows[:, 3] / e_exact - 1
     r_s, r_v, r_tau, r_e = rates(rows[:, 0]), rates(rows[:, 1]), rates(rows[:, 2]), rates(err_e)
-    # Second order in V (the ε² bias), S and τ on both pairs.
-    assert np.all(r_v > 1.9) and np.all(r_s > 1.9) and np.all(r_tau > 1.9), (r_s, r_v, r_tau)
+    # Corrected S, V, τ: the leading bias is gone; measured orders ≥ 3 on both pairs. Asserted:
+    # better than second order, and τ within 1e-3 from 64³ on.
+    assert np.all(r_v > 2.5) and np.all(r_s > 2.5) and np.all(r_tau > 2.5), (r_s, r_v, r_tau)
+    assert abs(rows[1, 2]) < 1e-3
     # ∫H² dS: the rim (radius of curvature c²/a = 0.029 = 0.9 cells at 32³) is unresolved at 32³,
     # so the coarse pair is pre-asymptotic (1.5); the fine pair must be second order.
     assert r_e[-1] > 1.8 and r_e[0] > 1.2, r_e
@@ -69,13 +76,12 @@ def test_spheroid_second_order(spheroid):
     info, rows = spheroid
     e_exact = spheroid_willmore(0.3, 0.2)
     err_e = rows[:, 3] / e_exact - 1
-    assert np.all(np.abs(rates(rows[:, 1]) - 2.0) < 0.05)          # volume: pure ε² bias
-    assert np.all(rates(rows[:, 2]) > 1.6), rows[:, 2]              # τ
+    assert np.all(np.abs(rates(rows[:, 4]) - 2.0) < 0.05)          # plain volume: pure ε² bias
+    assert np.all(np.abs(rows[:, 1]) < 1.5e-5), rows[:, 1]          # corrected volume
+    assert np.all(np.abs(rows[:, 2]) < 5e-4), rows[:, 2]            # corrected τ
     assert np.all(rates(err_e) > 1.5) and abs(err_e[-1]) < 1e-3, err_e
-    # area: two O(Δx²) errors of opposite signs (ε² bias, centred |∇φ|) nearly cancel and the sum
-    # changes sign, so no clean rate; it stays below the bias bound 4π m₂ ε² / S, itself O(Δx²).
-    for n, err in zip(NS, rows[:, 0]):
-        assert abs(err) < 4 * np.pi * M2 * (1.5 / n) ** 2 / info.area, (n, err)
+    # corrected area: below the delta's quadrature-error bound 5e-4 (measured ≤ 1.6e-4)
+    assert np.all(np.abs(rows[:, 0]) < 5e-4), rows[:, 0]
 
 
 def test_paper_shapes_discrete_tau_tends_to_exact(paper_ellipsoid):
@@ -83,15 +89,20 @@ def test_paper_shapes_discrete_tau_tends_to_exact(paper_ellipsoid):
     assert vf.shapes.geometry("ellipsoid", **vf.shapes.PAPER_ELLIPSOID).tau == pytest.approx(0.643527, abs=5e-7)
     assert vf.shapes.geometry("dumbbell", **vf.shapes.PAPER_DUMBBELL).tau == pytest.approx(0.765277, abs=5e-7)
     info, rows = paper_ellipsoid
-    # discrete τ at 128³ within 0.3 % of the exact τ (measured 0.22 %), far from the paper's 0.6
-    assert abs(rows[-1, 2]) < 3e-3
+    # discrete τ at 128³ within 1e-4 of the exact τ (measured 6.9e-5), far from the paper's 0.6
+    assert abs(rows[-1, 2]) < 1e-4
     dumb = vf.shapes.geometry("dumbbell", **vf.shapes.PAPER_DUMBBELL)
-    errs = []
+    plain, corrected = [], []
     for n in NS:
         grid = vf.Grid(n)
-        errs.append(vf.reduced_volume(vf.shapes.dumbbell(grid, **vf.shapes.PAPER_DUMBBELL), grid) / dumb.tau - 1)
-    # measured 2.8e-2, 8.1e-3, 1.6e-3: orders 1.8, 2.3
-    assert np.all(rates(np.array(errs)) > 1.7) and abs(errs[-1]) < 2.5e-3, errs
+        phi = vf.shapes.dumbbell(grid, **vf.shapes.PAPER_DUMBBELL)
+        plain.append(vf.reduced_volume(phi, grid, corrected=False) / dumb.tau - 1)
+        corrected.append(vf.reduced_volume(phi, grid) / dumb.tau - 1)
+    # plain τ: measured 2.8e-2, 8.1e-3, 1.6e-3 (orders 1.8, 2.3). The dumbbell's concave creases
+    # (min of the three level sets) have unbounded curvature, outside the smooth-surface bias
+    # expansion, so the corrected τ is only better than 2e-3 (measured 1.8e-3, 5.4e-4, -8.8e-4).
+    assert np.all(rates(np.array(plain)) > 1.7), plain
+    assert np.all(np.abs(corrected) < 2e-3), corrected
 
 
 def test_orientations_agree():

@@ -63,14 +63,19 @@ def test_sphere_integrals_and_unit_energy(radius):
     grid = Grid(64)
     phi = sphere_phi(grid, radius)
     eps = 1.5 * grid.dx
-    S, V = integrals.area(phi, grid), integrals.volume(phi, grid)
-    # volume: the predicted regularisation bias 3 m₂ ε²/R² (≤ 0.9 % at R = 0.15) is matched to 1e-5
-    assert V / (4 / 3 * np.pi * radius ** 3) - 1 == pytest.approx(3 * M2 * eps ** 2 / radius ** 2, abs=1e-5)
-    # area: within the bias bound m₂ε²/R² (the |∇φ| error partly cancels it)
-    assert abs(S / (4 * np.pi * radius ** 2) - 1) < M2 * eps ** 2 / radius ** 2
+    exact_s, exact_v = 4 * np.pi * radius ** 2, 4 / 3 * np.pi * radius ** 3
+    # plain regularised volume: the predicted bias 3 m₂ ε²/R² (0.24–0.96 %) is matched to 1e-5
+    v_raw = integrals.volume(phi, grid, corrected=False)
+    assert v_raw / exact_v - 1 == pytest.approx(3 * M2 * eps ** 2 / radius ** 2, abs=1e-5)
+    # plain area: within the bias bound m₂ε²/R² (the second-order |∇φ| error partly cancels it)
+    assert abs(integrals.area(phi, grid, corrected=False) / exact_s - 1) < M2 * eps ** 2 / radius ** 2
+    # corrected: the leading bias removed, what is left is the delta's quadrature error
+    # (measured |dV/V| ≤ 1e-5, |dS/S| ≤ 3e-4 over N = 32…160, see test_corrected_integrals_accuracy)
+    assert integrals.volume(phi, grid) / exact_v - 1 == pytest.approx(0.0, abs=2e-5)
+    assert integrals.area(phi, grid) / exact_s - 1 == pytest.approx(0.0, abs=5e-4)
+    assert integrals.reduced_volume(phi, grid) == pytest.approx(1.0, abs=1e-3)
     # e = 1 for every sphere: the O(Δx²) error at 64³ is 0.1–0.5 % for R = 0.3 … 0.15 cells.
     assert integrals.reduced_bending_energy(phi, grid) == pytest.approx(1.0, abs=6e-3)
-    assert integrals.reduced_volume(phi, grid) == pytest.approx(1.0, abs=1.5 * 3 * M2 * eps ** 2 / radius ** 2)
 
 
 @pytest.mark.parametrize("form", ["renormalised", "eq21"])
@@ -81,13 +86,29 @@ def test_sphere_convergence_second_order(form):
     for n in ns:
         grid = Grid(n)
         phi = sphere_phi(grid, radius)
-        ev.append(integrals.volume(phi, grid, form=form) / (4 / 3 * np.pi * radius ** 3) - 1)
+        ev.append(integrals.volume(phi, grid, form=form, corrected=False) / (4 / 3 * np.pi * radius ** 3) - 1)
         ee.append(integrals.reduced_bending_energy(phi, grid, form=form) - 1)
-    # volume: the ε² bias dominates, rate 2.00 ± 0.01 measured
+    # plain volume: the ε² bias dominates, rate 2.00 ± 0.01 measured
     assert np.all(np.abs(pairwise_rates(ev) - 2) < 0.05), ev
     # bending energy: rates 2.05 then 1.7 measured (curvature and quadrature errors of both signs)
     assert np.all(pairwise_rates(ee) > 1.6), ee
     assert abs(ee[-1]) < 5e-4
+
+
+def test_corrected_integrals_accuracy():
+    # The corrected volume is free of its O(Δx²) bias: |dV/V| ≤ 1e-5 at every N tried (measured
+    # 1e-5 … 1e-7), against 1.4e-2 … 5e-4 uncorrected. The area keeps a quadrature error of the
+    # fixed-width (ε/Δx = 1.5) delta on curved surfaces that oscillates in sign with N and does not
+    # converge (Engquist, Tornberg & Tsai, J. Comput. Phys. 207, 2005), ±(0.3–3)e-4 measured;
+    # the bound 5e-4 is what a user of τ may rely on.
+    radius = 0.25
+    for n in (32, 48, 80):
+        grid = Grid(n)
+        phi = sphere_phi(grid, radius)
+        s, v = integrals.area_and_volume(phi, grid)
+        assert abs(v / (4 / 3 * np.pi * radius ** 3) - 1) < 1.5e-5, n
+        assert abs(s / (4 * np.pi * radius ** 2) - 1) < 5e-4, n
+        assert (s, v) == (integrals.area(phi, grid), integrals.volume(phi, grid))
 
 
 def test_torus_willmore_energy_against_closed_form():
@@ -98,8 +119,9 @@ def test_torus_willmore_energy_against_closed_form():
         phi = torus_phi(grid, R, r)
         # 0.12 = 11.5 cells across the tube radius: the measured relative error is 0.3–0.4 %.
         assert integrals.willmore_energy(phi, grid) == pytest.approx(torus_willmore(R, r), rel=6e-3)
-        assert integrals.area(phi, grid) == pytest.approx(4 * np.pi ** 2 * R * r, rel=3e-3)
-        assert integrals.volume(phi, grid) == pytest.approx(2 * np.pi ** 2 * R * r ** 2, rel=1e-2)
+        # corrected area/volume: genus 1 (∫G = 0), so only the volume's bias term acts
+        assert integrals.area(phi, grid) == pytest.approx(4 * np.pi ** 2 * R * r, rel=1e-3)
+        assert integrals.volume(phi, grid) == pytest.approx(2 * np.pi ** 2 * R * r ** 2, rel=1e-4)
     # The Clifford torus has e = π/2 (∫H² = 8π²), the minimum over tori.
     phi = torus_phi(grid, np.sqrt(2) * 0.12, 0.12)
     assert integrals.reduced_bending_energy(phi, grid) == pytest.approx(np.pi / 2, rel=6e-3)
@@ -115,7 +137,8 @@ def test_torus_convergence_and_orientations_agree():
         per_axis = []
         for axis in range(3):
             phi = torus_phi(grid, R, r, axis)
-            per_axis.append([integrals.area(phi, grid), integrals.volume(phi, grid),
+            per_axis.append([integrals.area(phi, grid, corrected=False),
+                             integrals.volume(phi, grid, corrected=False),
                              integrals.willmore_energy(phi, grid)])
         per_axis = np.array(per_axis)
         # the cell-centred grid is symmetric under axis permutations about the box centre:
@@ -124,8 +147,8 @@ def test_torus_convergence_and_orientations_agree():
         errs.append(np.abs(per_axis[0] / exact - 1))
     errs = np.array(errs)
     rates = np.diff(-np.log(errs), axis=0) / np.log(2.0)
-    # area, volume, ∫H²: second order (measured rates in the closing note); the coarse pair at
-    # r = 4.5 cells is pre-asymptotic, the fine pair must be at least 1.8.
+    # plain area, volume, ∫H²: second order; the coarse pair at r = 4.5 cells is
+    # pre-asymptotic, the fine pair must be at least 1.8.
     assert np.all(rates[-1] > 1.8), (errs, rates)
     assert np.all(errs[-1] < 2e-3), errs
 

@@ -31,6 +31,16 @@ def first_derivative(f: np.ndarray, axis: int, h: float) -> np.ndarray:
     return out
 
 
+def first_derivative4(f: np.ndarray, axis: int, h: float) -> np.ndarray:
+    """∂f/∂x_axis, fourth-order centred (8(f[i+1] − f[i−1]) − (f[i+2] − f[i−2])) / 12h inside;
+    the two outermost layers at each end fall back to the second-order stencils."""
+    out = first_derivative(f, axis, h)
+    s = lambda sl: _slice(axis, sl)  # noqa: E731
+    out[s(slice(2, -2))] = (8.0 * (f[s(slice(3, -1))] - f[s(slice(1, -3))])
+                            - (f[s(slice(4, None))] - f[s(slice(None, -4))])) / (12.0 * h)
+    return out
+
+
 def second_derivative(f: np.ndarray, axis: int, h: float) -> np.ndarray:
     """∂²f/∂x_axis²: centred (f[i+1] − 2f[i] + f[i−1]) / h² inside, one-sided second order at the ends."""
     out = np.empty_like(f)
