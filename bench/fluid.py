@@ -1,0 +1,86 @@
+"""Benchmark of one FluidSolver.step (paper §3.1 fluid solve) at N = 32, 64, 128.
+
+Prints a table of the median milliseconds per step and per part (after warm-up), the FFT
+floor (the 8 bare FFTW executions a walled step needs: 3 Helmholtz solves of 2 transforms
+and one Poisson solve of 2), and as the last line ``N=64 fluid_step_ms=<median>``.
+
+    python bench/fluid.py [--threads 2] [--sizes 32 64 128] [--steps 30]
+
+Parts: ``rhs`` = assembly of α uⁿ + f − G pⁿ − Re N(uⁿ) (the explicit convection, i.e.
+the "nonlinear" part), ``helmholtz`` = 3 DST solves incl. scaling, ``poisson`` = the DCT
+solve, ``div+corr`` = divergence of u* and the projection/pressure update.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before pyfftw / numba load (see vesiflow._r2r)
+
+import numpy as np  # noqa: E402
+
+from vesiflow.fluid import FluidSolver  # noqa: E402
+from vesiflow.grid import Grid  # noqa: E402
+
+
+def bench(n: int, threads: int, steps: int, warmup: int = 5) -> dict:
+    grid = Grid(n)
+    t0 = time.perf_counter()
+    solver = FluidSolver(grid, Re=0.01, threads=threads)
+    plan_s = time.perf_counter() - t0
+    rng = np.random.default_rng(0)
+    u = solver.project(tuple(rng.standard_normal(s) for s in solver.face_shapes))
+    force = rng.standard_normal((3,) + grid.shape)
+    out = solver.zeros_velocity()
+    dt = 1e-5
+    for _ in range(warmup):
+        solver.step(u, force, dt, out=out)
+    total, parts = [], {}
+    for _ in range(steps):
+        d = {}
+        t = time.perf_counter()
+        solver.step(u, force, dt, out=out, timings=d)
+        total.append(time.perf_counter() - t)
+        for k, v in d.items():
+            parts.setdefault(k, []).append(v)
+    fft = []
+    plans = list(solver.plans.values())
+    for _ in range(max(5, steps // 2)):
+        t = time.perf_counter()
+        for p in plans:
+            p.execute()
+        fft.append(time.perf_counter() - t)
+    ms = lambda v: 1e3 * float(np.median(v))  # noqa: E731
+    return {
+        "n": n, "plan_s": plan_s, "step": ms(total), "rhs": ms(parts["rhs"]),
+        "helmholtz": ms(parts["helmholtz"]), "poisson": ms(parts["poisson"]),
+        "divcorr": ms(np.add(parts["divergence"], parts["correction"])), "fft": ms(fft),
+    }
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
+    ap.add_argument("--steps", type=int, default=30)
+    args = ap.parse_args(argv)
+    sizes = list(args.sizes)
+    print(f"FluidSolver.step, walls, Re=0.01, threads={args.threads}, median of {args.steps} steps (ms)")
+    print(f"{'N':>5} {'plan[s]':>8} {'step':>8} {'rhs/conv':>9} {'helmholtz':>10} {'poisson':>8} "
+          f"{'div+corr':>9} {'fft floor':>10}")
+    results = {}
+    for n in sizes:
+        steps = args.steps if n <= 64 else max(10, args.steps // 3)
+        r = bench(n, args.threads, steps)
+        results[n] = r
+        print(f"{n:>5} {r['plan_s']:>8.2f} {r['step']:>8.2f} {r['rhs']:>9.2f} {r['helmholtz']:>10.2f} "
+              f"{r['poisson']:>8.2f} {r['divcorr']:>9.2f} {r['fft']:>10.2f}", flush=True)
+    if 64 not in results:
+        results[64] = bench(64, args.threads, args.steps)
+    print(f"N=64 fluid_step_ms={results[64]['step']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
