@@ -1,0 +1,70 @@
+"""Benchmark of vesiflow.transport: ms per call of the WENO5 advection operator and of one
+``advect`` step (Euler and SSP-RK3) at N = 32, 64, 128 (median of repeated runs after a warm-up).
+
+Run:  python bench/transport.py [--repeat R] [--sizes 32 64 128]
+The numba thread count is whatever numba picked (NUMBA_NUM_THREADS to change it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numba
+import numpy as np
+
+from vesiflow.grid import Grid
+from vesiflow.transport import advect, advection_weno5, cfl_dt
+
+
+def _median_ms(fn, repeat: int) -> float:
+    fn()  # warm-up (compilation, page faults of first allocations)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(times))
+
+
+def _case(n: int):
+    grid = Grid(n)
+    x, y, z = grid.mesh()
+    phi = np.sqrt((x - 0.4) ** 2 + (y - 0.5) ** 2 + (z - 0.5) ** 2) - 0.2
+    # rigid rotation about the box centre: every component changes sign in the box
+    w = np.array([1.0, 1.0, 1.0]) / np.sqrt(3.0)
+    r = np.stack([x - 0.5, y - 0.5, z - 0.5])
+    velocity = np.ascontiguousarray(np.stack([w[1] * r[2] - w[2] * r[1],
+                                              w[2] * r[0] - w[0] * r[2],
+                                              w[0] * r[1] - w[1] * r[0]]))
+    return grid, phi, velocity
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=0, help="timed runs per entry (default: by size)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
+    args = parser.parse_args()
+
+    print(f"vesiflow.transport benchmark  numba {numba.__version__}, numba threads "
+          f"{numba.get_num_threads()}, os.cpu_count() {os.cpu_count()}, {platform.processor() or platform.machine()}")
+    print(f"{'N':>5} {'cells':>9} {'advection_weno5':>16} {'  (out=)':>9} {'advect euler':>13} "
+          f"{'advect ssp-rk3':>15} {'cfl_dt':>8} {'ns/cell/op':>11}")
+    for n in args.sizes:
+        grid, phi, velocity = _case(n)
+        repeat = args.repeat or {32: 200, 64: 50}.get(n, 15)
+        out = np.empty(grid.shape)
+        dt = cfl_dt(velocity, grid, 0.5)
+        t_op = _median_ms(lambda: advection_weno5(phi, velocity, grid), repeat)
+        t_out = _median_ms(lambda: advection_weno5(phi, velocity, grid, out=out), repeat)
+        t_eu = _median_ms(lambda: advect(phi, velocity, grid, dt, "euler", out=out), repeat)
+        t_rk = _median_ms(lambda: advect(phi, velocity, grid, dt, "ssp-rk3", out=out), repeat)
+        t_cfl = _median_ms(lambda: cfl_dt(velocity, grid), repeat)
+        print(f"{n:>5} {grid.size:>9} {t_op:>13.3f} ms {t_out:>9.3f} {t_eu:>10.3f} ms {t_rk:>12.3f} ms "
+              f"{t_cfl:>8.3f} {1e6 * t_out / grid.size:>11.2f}")
+
+
+if __name__ == "__main__":
+    main()
