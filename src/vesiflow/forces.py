@@ -87,8 +87,10 @@ Cost
 ----
 :class:`MembraneGeometry` computes ∇φ, |∇φ|, n, ∇n, H, G and δ_ε once and is shared by the
 forces and energies (``geometry=``); the fluid solver should build one per time step. At 64³
-the geometry takes ~35 ms and the eq-27 bending force ~10 ms on top of it, the eq-2 form
-~45 ms, the variational elastic force ~15 ms (numpy, one core; ``vesiflow.verify`` times it).
+(numpy, measured on a shared 2-core machine by :func:`vesiflow.verify.timing`) the geometry
+takes 35–50 ms; on top of it the eq-27 bending force 12–16 ms, the eq-2 form 7–10 ms, the
+paper elastic force ~5 ms, the variational one 11–15 ms: 60–80 ms for a step's bending and
+elastic forces.
 """
 
 from __future__ import annotations
