@@ -19,14 +19,15 @@ from vesiflow.grid import Grid
 from vesiflow.transport import advect, advection_weno5, cfl_dt
 
 
-def _median_ms(fn, repeat: int) -> float:
+def _timing_ms(fn, repeat: int) -> tuple[float, float]:
+    """(median, minimum) wall time in ms over ``repeat`` calls after one warm-up call."""
     fn()  # warm-up (compilation, page faults of first allocations)
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times))
+    return 1e3 * float(np.median(times)), 1e3 * float(np.min(times))
 
 
 def _case(n: int):
@@ -50,20 +51,24 @@ def main() -> None:
 
     print(f"vesiflow.transport benchmark  numba {numba.__version__}, numba threads "
           f"{numba.get_num_threads()}, os.cpu_count() {os.cpu_count()}, {platform.processor() or platform.machine()}")
-    print(f"{'N':>5} {'cells':>9} {'advection_weno5':>16} {'  (out=)':>9} {'advect euler':>13} "
-          f"{'advect ssp-rk3':>15} {'cfl_dt':>8} {'ns/cell/op':>11}")
+    print("ms per call, median (min) of the timed runs; load average at start "
+          f"{os.getloadavg()[0]:.2f}")
+    cols = ("advection_weno5", "  out=", "advect euler", "advect ssp-rk3", "cfl_dt")
+    print(f"{'N':>5} {'cells':>9} " + " ".join(f"{c:>17}" for c in cols) + f" {'ns/cell (op)':>13}")
     for n in args.sizes:
         grid, phi, velocity = _case(n)
         repeat = args.repeat or {32: 200, 64: 50}.get(n, 15)
         out = np.empty(grid.shape)
         dt = cfl_dt(velocity, grid, 0.5)
-        t_op = _median_ms(lambda: advection_weno5(phi, velocity, grid), repeat)
-        t_out = _median_ms(lambda: advection_weno5(phi, velocity, grid, out=out), repeat)
-        t_eu = _median_ms(lambda: advect(phi, velocity, grid, dt, "euler", out=out), repeat)
-        t_rk = _median_ms(lambda: advect(phi, velocity, grid, dt, "ssp-rk3", out=out), repeat)
-        t_cfl = _median_ms(lambda: cfl_dt(velocity, grid), repeat)
-        print(f"{n:>5} {grid.size:>9} {t_op:>13.3f} ms {t_out:>9.3f} {t_eu:>10.3f} ms {t_rk:>12.3f} ms "
-              f"{t_cfl:>8.3f} {1e6 * t_out / grid.size:>11.2f}")
+        res = [
+            _timing_ms(lambda: advection_weno5(phi, velocity, grid), repeat),
+            _timing_ms(lambda: advection_weno5(phi, velocity, grid, out=out), repeat),
+            _timing_ms(lambda: advect(phi, velocity, grid, dt, "euler", out=out), repeat),
+            _timing_ms(lambda: advect(phi, velocity, grid, dt, "ssp-rk3", out=out), repeat),
+            _timing_ms(lambda: cfl_dt(velocity, grid), repeat),
+        ]
+        cells = " ".join(f"{med:>8.3f} ({mn:>6.3f})" for med, mn in res)
+        print(f"{n:>5} {grid.size:>9} {cells} {1e6 * res[1][0] / grid.size:>13.2f}")
 
 
 if __name__ == "__main__":

@@ -164,7 +164,7 @@ def test_linear_field_is_advected_exactly_up_to_the_walls(rng):
 @pytest.mark.parametrize("axis", [0, 1, 2])
 def test_operator_fifth_order_1d_sine_every_axis_and_sign(axis):
     # φ = sin(2πx) along one axis, periodic, u = ±1 along it. Measured L∞ errors
-    # 6.82e-3, 2.15e-4, 6.70e-6, 2.09e-7 at N = 16..128: rates 4.99, 5.00, 5.00 (L2: 4.86,
+    # 6.82e-3, 2.15e-4, 6.70e-6, 2.09e-7 at N = 16..128: rates 4.99, 5.01, 5.00 (L2: 4.86,
     # 4.94, 4.98). The bound 4.7 accepts fifth order and rejects fourth order or below.
     sizes = (16, 32, 64, 128)
     for sign in (1.0, -1.0):
@@ -312,7 +312,7 @@ def _run(phi, vel, grid, t_end, dt, scheme, periodic=True):
 def test_ssp_rk3_full_transport_fifth_order():
     # sin(2πx) translated one period by u = 1 with dt = 0.5·h₁₆·(h/h₁₆)^{5/3}, so the O(dt³)
     # time error scales as h⁵ and the spatial order shows. Measured L∞ errors 8.44e-3,
-    # 2.75e-4, 8.62e-6 at N = 16, 32, 64: rates 4.94, 5.00. Bound 4.7 as for the operator.
+    # 2.75e-4, 8.62e-6 at N = 16, 32, 64: rates 4.94, 4.99. Bound 4.7 as for the operator.
     errs = []
     for n in (16, 32, 64):
         grid = _line_grid(n, 0)
