@@ -20,6 +20,20 @@ from vesiflow.levelset import (
     tangential_gradient,
 )
 from vesiflow.regularization import delta, heaviside
+from vesiflow import forces
+from vesiflow.forces import (
+    BendingLaw,
+    ElasticLaw,
+    HelfrichLaw,
+    LinearElasticLaw,
+    MembraneGeometry,
+    bending_energy,
+    bending_force,
+    elastic_energy,
+    elastic_force,
+)
+from vesiflow.params import Params
+from vesiflow.simulate import SimulationError, simulate
 
 __all__ = [
     "__version__",
@@ -41,4 +55,17 @@ __all__ = [
     "laplace_beltrami",
     "delta",
     "heaviside",
+    "forces",
+    "bending_force",
+    "bending_energy",
+    "elastic_force",
+    "elastic_energy",
+    "MembraneGeometry",
+    "BendingLaw",
+    "HelfrichLaw",
+    "ElasticLaw",
+    "LinearElasticLaw",
+    "Params",
+    "simulate",
+    "SimulationError",
 ]

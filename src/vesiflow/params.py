@@ -14,7 +14,7 @@ __all__ = ["Params"]
 
 _CHOICES = {
     "delta_form": ("renormalised", "eq21"),
-    "elastic_form": ("variational", "direct"),
+    "elastic_form": ("variational", "paper"),
     "transport_scheme": ("euler", "ssp-rk3"),
     "boundary": ("wall", "periodic"),
     "time_stepping": ("explicit",),

@@ -1,0 +1,235 @@
+"""The run loop: ``simulate(phi0, grid, params)`` → an xarray Dataset of the relaxation.
+
+The loop advances a :class:`~vesiflow.stepping.State` with a
+:class:`~vesiflow.stepping.Stepper` and hands the state to small observer objects — the
+diagnostics recorder, the snapshot recorder, the progress logger, a checkpointer — which
+decide for themselves when to act; nothing is written inline.
+
+Stopping: at ``t_end``, after ``max_steps``, or, when ``equilibrium_tol`` is set, once the
+relative rate of change of the total energy over the last diagnostics interval,
+``|ΔE| / (E Δt)``, falls below it. A non-finite field or a velocity above
+``BLOWUP_VELOCITY`` stops the run with :class:`SimulationError` naming the step, the time
+and the offending diagnostic.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time as _time
+from typing import Iterable, Sequence
+
+import numpy as np
+import xarray as xr
+
+from vesiflow import diagnostics
+from vesiflow.grid import Grid
+from vesiflow.io import grid_dataset, provenance
+from vesiflow.params import Params
+from vesiflow.stepping import State, Stepper
+
+__all__ = ["BLOWUP_VELOCITY", "SimulationError", "Observer", "DiagnosticsRecorder", "SnapshotRecorder",
+           "ProgressLogger", "simulate", "run_dataset"]
+
+log = logging.getLogger(__name__)
+
+#: A face velocity above this (in the units of the dimensionless model) is a blow-up.
+BLOWUP_VELOCITY = 1e4
+
+
+class SimulationError(RuntimeError):
+    """The run became non-finite or blew up; the message names the step, time and diagnostic."""
+
+
+class Observer:
+    """Something that watches the run: ``start`` once, ``observe`` after every step, ``finish`` once."""
+
+    def start(self, stepper: Stepper, state: State) -> None:  # pragma: no cover - default no-op
+        pass
+
+    def observe(self, stepper: Stepper, state: State, dt: float) -> None:  # pragma: no cover
+        pass
+
+    def finish(self, stepper: Stepper, state: State) -> None:  # pragma: no cover
+        pass
+
+
+class DiagnosticsRecorder(Observer):
+    """Records :data:`vesiflow.diagnostics.VARIABLES` every ``every`` steps (and at t = 0 and the end)."""
+
+    def __init__(self, every: int):
+        self.every = int(every)
+        self.times: list[float] = []
+        self.rows: list[dict] = []
+        self.reference: dict | None = None
+
+    def _record(self, stepper, state, dt):
+        if self.times and state.t == self.times[-1]:
+            return
+        row = diagnostics.measure(stepper, state, dt, self.reference)
+        if self.reference is None:
+            self.reference = {"area": row["area"], "volume": row["volume"]}
+        for name in ("energy", "max_velocity", "total_energy"):
+            if not math.isfinite(row[name]):
+                raise SimulationError(f"non-finite {name} at step {state.step}, t = {state.t:.6g}")
+        self.times.append(state.t)
+        self.rows.append(row)
+
+    def start(self, stepper, state):
+        self._record(stepper, state, 0.0)
+
+    def observe(self, stepper, state, dt):
+        if state.step % self.every == 0:
+            self._record(stepper, state, dt)
+
+    def finish(self, stepper, state):
+        self._record(stepper, state, self.rows[-1]["dt"] if self.rows else 0.0)
+
+    def relative_energy_rate(self) -> float:
+        """|ΔE_total| / (E_total Δt) over the last recorded interval (inf before two records)."""
+        if len(self.rows) < 2:
+            return math.inf
+        e0, e1 = self.rows[-2]["total_energy"], self.rows[-1]["total_energy"]
+        dt = self.times[-1] - self.times[-2]
+        return abs(e1 - e0) / (abs(e1) * dt) if dt > 0 and e1 != 0 else math.inf
+
+    def dataset(self) -> xr.Dataset:
+        ds = xr.Dataset(coords={"time": ("time", np.asarray(self.times),
+                                         {"long_name": "dimensionless time", "units": "1"})})
+        for name, (long_name, units) in diagnostics.VARIABLES.items():
+            ds[name] = ("time", np.asarray([r[name] for r in self.rows]), {"long_name": long_name, "units": units})
+        return ds
+
+
+class SnapshotRecorder(Observer):
+    """Keeps φ and p (float32) at t = 0, every ``interval`` of time, and at the end."""
+
+    def __init__(self, interval: float | None):
+        self.interval = interval
+        self.times: list[float] = []
+        self.phi: list[np.ndarray] = []
+        self.p: list[np.ndarray] = []
+        self._next = 0.0
+
+    def _take(self, state):
+        if self.times and state.t == self.times[-1]:
+            return
+        self.times.append(state.t)
+        self.phi.append(state.phi.astype(np.float32))
+        self.p.append(state.p.astype(np.float32))
+
+    def start(self, stepper, state):
+        self._take(state)
+        self._next = state.t + self.interval if self.interval else math.inf
+
+    def observe(self, stepper, state, dt):
+        if state.t >= self._next * (1 - 1e-12):
+            self._take(state)
+            while self._next <= state.t * (1 + 1e-12):
+                self._next += self.interval
+
+    def finish(self, stepper, state):
+        self._take(state)
+
+    def dataset(self) -> xr.Dataset:
+        coords = {"snapshot_time": ("snapshot_time", np.asarray(self.times),
+                                    {"long_name": "time of the field snapshots", "units": "1"})}
+        ds = xr.Dataset(coords=coords)
+        ds["phi"] = (("snapshot_time", "x", "y", "z"), np.stack(self.phi),
+                     {"long_name": "level set function (membrane at phi = 0, negative inside)", "units": "1"})
+        ds["pressure"] = (("snapshot_time", "x", "y", "z"), np.stack(self.p),
+                          {"long_name": "pressure (zero mean)", "units": "1"})
+        return ds
+
+
+class ProgressLogger(Observer):
+    """A log line every ``every_seconds`` of wall time: step, t, dt, e, τ, drift, steps/s, ETA."""
+
+    def __init__(self, t_end: float, every_seconds: float = 10.0, diagnostics: DiagnosticsRecorder | None = None):
+        self.t_end = t_end
+        self.every = every_seconds
+        self.diagnostics = diagnostics
+        self._wall0 = self._last = 0.0
+        self._step0 = 0
+
+    def start(self, stepper, state):
+        self._wall0 = self._last = _time.perf_counter()
+        self._step0 = state.step
+
+    def observe(self, stepper, state, dt):
+        now = _time.perf_counter()
+        if now - self._last < self.every:
+            return
+        self._last = now
+        rate = (state.step - self._step0) / max(now - self._wall0, 1e-9)
+        eta = (self.t_end - state.t) / dt / rate if dt > 0 and rate > 0 else math.inf
+        row = self.diagnostics.rows[-1] if self.diagnostics and self.diagnostics.rows else {}
+        log.info("step %d t=%.5g dt=%.3g e=%.5f tau=%.5f area_drift=%.2e  %.1f steps/s, ETA %.0f s",
+                 state.step, state.t, dt, row.get("energy", math.nan), row.get("reduced_volume", math.nan),
+                 row.get("area_drift", math.nan), rate, eta)
+
+
+def run_dataset(grid: Grid, params: Params, diag: DiagnosticsRecorder, snaps: SnapshotRecorder,
+                extra_attrs: dict | None = None, stop_reason: str = "") -> xr.Dataset:
+    """The self-describing output of a run: diagnostics on ``time``, snapshots on ``snapshot_time``."""
+    ds = grid_dataset(grid).merge(diag.dataset()).merge(snaps.dataset())
+    ds.attrs.update(grid.to_attrs())
+    ds.attrs.update(provenance({"params": params.to_dict(), **(extra_attrs or {})}))
+    ds.attrs["title"] = "vesiflow relaxation run"
+    ds.attrs["stop_reason"] = stop_reason
+    return ds
+
+
+def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, *, threads: int | None = None,
+             observers: Sequence[Observer] = (), state: State | None = None,
+             extra_attrs: dict | None = None) -> xr.Dataset:
+    """Relax the vesicle ``phi0`` (shape ``grid.shape``, φ < 0 inside) with the model of §3.1.
+
+    Parameters
+    ----------
+    params : :class:`~vesiflow.params.Params` or a dict of its fields (validated).
+    threads : FFTW threads (default: the cores available).
+    observers : further :class:`Observer` objects (e.g. a checkpointer).
+    state : resume from this state instead of ``phi0`` at t = 0.
+
+    Returns
+    -------
+    xarray.Dataset with the diagnostics of :data:`vesiflow.diagnostics.VARIABLES` on ``time``,
+    ``phi`` and ``pressure`` snapshots (float32) on ``snapshot_time``, CF attributes and
+    provenance (version, git commit, parameters).
+    """
+    params = params if isinstance(params, Params) else Params.from_dict(params)
+    stepper = Stepper(grid, params, threads=threads)
+    if state is None:
+        state = stepper.initial_state(phi0)
+    if params.dt is not None:
+        stepper.check_dt(params.dt)
+    diag = DiagnosticsRecorder(params.diagnostics_every)
+    snaps = SnapshotRecorder(params.output_interval)
+    watchers: list[Observer] = [diag, snaps, ProgressLogger(params.t_end, diagnostics=diag), *observers]
+    for w in watchers:
+        w.start(stepper, state)
+    reason = "t_end"
+    while True:
+        if state.t >= params.t_end * (1 - 1e-12):
+            break
+        if params.max_steps is not None and state.step >= params.max_steps:
+            reason = "max_steps"
+            break
+        dt = params.dt if params.dt is not None else stepper.stable_dt(state)
+        dt = min(dt, params.t_end - state.t)
+        state = stepper.step(state, dt)
+        speed = max(float(np.abs(c).max()) for c in state.u)
+        if not math.isfinite(speed) or speed > BLOWUP_VELOCITY:
+            raise SimulationError(f"blow-up at step {state.step}, t = {state.t:.6g}: max |u| = {speed:.3g} "
+                                  f"(bound {BLOWUP_VELOCITY:g}); dt = {dt:.3g}")
+        for w in watchers:
+            w.observe(stepper, state, dt)
+        if (params.equilibrium_tol is not None and state.step % params.diagnostics_every == 0
+                and diag.relative_energy_rate() < params.equilibrium_tol):
+            reason = "equilibrium"
+            break
+    for w in watchers:
+        w.finish(stepper, state)
+    log.info("finished at step %d, t = %.6g (%s)", state.step, state.t, reason)
+    return run_dataset(grid, params, diag, snaps, extra_attrs, reason)
