@@ -1,6 +1,7 @@
 """Benchmark of one FluidSolver.step (paper §3.1 fluid solve) at N = 32, 64, 128.
 
-Prints a table of the median milliseconds per step and per part (after warm-up), the FFT
+Prints a table of the median milliseconds per step (and the fastest step, a guide on a
+shared machine) and per part (after warm-up), the FFT
 floor (the 8 bare FFTW executions a walled step needs: 3 Helmholtz solves of 2 transforms
 and one Poisson solve of 2), and as the last line ``N=64 fluid_step_ms=<median>``.
 
@@ -54,7 +55,7 @@ def bench(n: int, threads: int, steps: int, warmup: int = 5) -> dict:
         fft.append(time.perf_counter() - t)
     ms = lambda v: 1e3 * float(np.median(v))  # noqa: E731
     return {
-        "n": n, "plan_s": plan_s, "step": ms(total), "rhs": ms(parts["rhs"]),
+        "n": n, "plan_s": plan_s, "step": ms(total), "step_min": 1e3 * min(total), "rhs": ms(parts["rhs"]),
         "helmholtz": ms(parts["helmholtz"]), "poisson": ms(parts["poisson"]),
         "divcorr": ms(np.add(parts["divergence"], parts["correction"])), "fft": ms(fft),
     }
@@ -68,15 +69,16 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     sizes = list(args.sizes)
     print(f"FluidSolver.step, walls, Re=0.01, threads={args.threads}, median of {args.steps} steps (ms)")
-    print(f"{'N':>5} {'plan[s]':>8} {'step':>8} {'rhs/conv':>9} {'helmholtz':>10} {'poisson':>8} "
-          f"{'div+corr':>9} {'fft floor':>10}")
+    print(f"{'N':>5} {'plan[s]':>8} {'step':>8} {'(min)':>8} {'rhs/conv':>9} {'helmholtz':>10} "
+          f"{'poisson':>8} {'div+corr':>9} {'fft floor':>10}")
     results = {}
     for n in sizes:
         steps = args.steps if n <= 64 else max(10, args.steps // 3)
         r = bench(n, args.threads, steps)
         results[n] = r
-        print(f"{n:>5} {r['plan_s']:>8.2f} {r['step']:>8.2f} {r['rhs']:>9.2f} {r['helmholtz']:>10.2f} "
-              f"{r['poisson']:>8.2f} {r['divcorr']:>9.2f} {r['fft']:>10.2f}", flush=True)
+        print(f"{n:>5} {r['plan_s']:>8.2f} {r['step']:>8.2f} {r['step_min']:>8.2f} {r['rhs']:>9.2f} "
+              f"{r['helmholtz']:>10.2f} {r['poisson']:>8.2f} {r['divcorr']:>9.2f} {r['fft']:>10.2f}",
+              flush=True)
     if 64 not in results:
         results[64] = bench(64, args.threads, args.steps)
     print(f"N=64 fluid_step_ms={results[64]['step']:.2f}")

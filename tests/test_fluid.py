@@ -486,7 +486,8 @@ def test_periodic_taylor_green_decay():
         s = solver(n, Re=Re, boundary="periodic")
 
         def tg(x, y, z):
-            return np.array([np.sin(2 * PI * x) * np.cos(2 * PI * y), -np.cos(2 * PI * x) * np.sin(2 * PI * y), 0 * z])
+            return np.array([np.sin(2 * PI * x) * np.cos(2 * PI * y),
+                             -np.cos(2 * PI * x) * np.sin(2 * PI * y), 0 * z])
 
         u0 = sample_faces(g, tg, "periodic")
         h = g.spacing[0]
@@ -578,3 +579,18 @@ def test_bad_inputs():
         s.solve_poisson(np.zeros((8, 8, 9)))
     with pytest.raises(ValueError, match="alpha"):
         solver(8, boundary="periodic").solve_helmholtz(np.zeros((8, 8, 8)), 0.0, 0)
+
+
+def test_threads_and_timings(rng):
+    """threads=1 runs the kernels on one Numba thread and restores the caller's setting."""
+    import numba
+
+    g = Grid(8)
+    s = F.FluidSolver(g, threads=1, planner_effort="FFTW_ESTIMATE")
+    before = numba.get_num_threads()
+    timings = {}
+    u, p = s.step(s.zeros_velocity(), rng.standard_normal((3,) + g.shape), 1e-4, timings=timings)
+    assert numba.get_num_threads() == before
+    assert set(timings) == {"rhs", "helmholtz", "divergence", "poisson", "correction"}
+    assert all(v >= 0.0 for v in timings.values())
+    assert F.FluidSolver(g, planner_effort="FFTW_ESTIMATE").threads == _r2r.default_threads()

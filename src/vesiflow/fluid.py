@@ -41,10 +41,10 @@ Discrete operators
 * ``N(u) = ∇·(u ⊗ u)`` = :func:`convection`, the divergence ("conservative") form of the
   MAC scheme of Harlow & Welch: ``∂_a(ū_a ū_a)`` with cell-centre averages and
   ``∂_b(ū_a ū_b)`` on the edges, each factor averaged along the other axis. It is second
-  order, conserves momentum exactly (periodic) and, for a discretely divergence-free field,
-  kinetic energy (``Σ u·N(u) = 0`` to round-off, walls or periodic; Morinishi et al. 1998). On the walls the edge
-  fluxes vanish because the wall-normal velocity does, so no ghost value is needed. It
-  equals ``(u·∇)u`` when ``div u = 0``.
+  order, conserves momentum exactly (periodic) and, for a discretely divergence-free
+  field, kinetic energy (``Σ u·N(u) = 0`` to round-off, walls or periodic; Morinishi et
+  al. 1998). On the walls the edge fluxes vanish because the wall-normal velocity does, so
+  no ghost value is needed. It equals ``(u·∇)u`` when ``div u = 0``.
 
 FFT diagonalisation (exact to round-off)
 ----------------------------------------
@@ -68,7 +68,19 @@ like the explicit Euler transport of the level set in §3.1). With ``α = Re/dt`
                                                           correction; omit with rotational=False)
 
 A steady state of the scheme is exactly the discrete (MAC) Stokes/Navier–Stokes system
-``−Δ_h u + G p = f − Re N(u)``, ``D u = 0``; the pressure has zero mean.
+``−Δ_h u + G p = f − Re N(u)``, ``D u = 0``; the pressure keeps the mean of ``pⁿ`` (zero
+from a zero start). Measured orders (tests/test_fluid.py, N = 16, 32, 64): velocity 2.00,
+pressure 1.7–1.9 (the MAC no-slip wall layer), Poisson and Helmholtz solves 1.99.
+
+Typical use::
+
+    solver = FluidSolver(grid, Re=0.01)           # plans here, once
+    u = solver.zeros_velocity()
+    for n in range(steps):
+        force = membrane_force(faces_to_centers(u), ...)   # (3, nx, ny, nz), cell-centred
+        u, p = solver.step(u, force, dt)
+
+A solver owns its FFT buffers: one solver must not be stepped from two threads at once.
 
 Implementation
 --------------
@@ -83,6 +95,7 @@ kernels; the periodic option uses plain NumPy. Everything is float64.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -92,6 +105,7 @@ import time
 # first parallel Numba kernel runs, i.e. ideally at package import.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 import pyfftw  # noqa: E402
 from numba import njit, prange  # noqa: E402
@@ -382,23 +396,22 @@ def convection(u, grid: Grid, boundary: str | None = None) -> tuple:
 # =============================================================================
 # Numba kernels of the walled step (buffers have zero wall faces)
 # =============================================================================
-@njit(parallel=True, cache=True)
-def _scale_sep(a, lx, ly, lz, alpha, factor):
-    """``a[i,j,k] *= factor / (alpha + lx[i] + ly[j] + lz[k])``; 0 where the denominator is 0.
+@njit(parallel=True, cache=True, error_model="numpy")
+def _scale_sep(a, lx, ly, lz, alpha, factor, o0, o1, o2):
+    """``a[o0+i, o1+j, o2+k] *= factor / (alpha + lx[i] + ly[j] + lz[k])``.
 
     ``a`` is real or complex (a transformed field), the ``l*`` the 1-D eigenvalues of ``−D²``
-    along each axis in transform order, ``factor`` folds in the FFTW normalisation.
+    along each axis in transform order (their lengths give the extent), ``factor`` folds in
+    the FFTW normalisation. The offsets let a face buffer be scaled on its interior while
+    passed whole (C-contiguous, so the inner loop vectorises; a strided view does not).
+    No branch and ``error_model="numpy"`` (no zero-division check) keep it vectorised: a
+    zero denominator (the Poisson zero mode) gives inf/nan, which the caller overwrites.
     """
-    n0, n1, n2 = a.shape
-    for i in prange(n0):
-        for j in range(n1):
+    for i in prange(lx.size):
+        for j in range(ly.size):
             base = alpha + lx[i] + ly[j]
-            for k in range(n2):
-                den = base + lz[k]
-                if den != 0.0:
-                    a[i, j, k] *= factor / den
-                else:
-                    a[i, j, k] = 0.0
+            for k in range(lz.size):
+                a[o0 + i, o1 + j, o2 + k] *= factor / (base + lz[k])
 
 
 @njit(parallel=True, cache=True)
@@ -579,9 +592,11 @@ class FluidSolver:
         periodic in every direction (comparison and tests). Sets the face-array shapes,
         see :func:`face_shapes`.
     threads : int, optional
-        FFTW threads; default: the cores this process may use. (The Numba kernels use
-        Numba's own thread count, ``NUMBA_NUM_THREADS``; with the OpenMP layer set
-        ``OMP_WAIT_POLICY=PASSIVE`` so its idle threads do not spin against FFTW's.)
+        Threads of the FFTW plans and of this solver's Numba kernels (capped by
+        ``NUMBA_NUM_THREADS``; the caller's Numba setting is restored after each call);
+        default: the cores this process may use. Idle OpenMP threads must not spin
+        (``OMP_WAIT_POLICY=PASSIVE``, set on import unless already set; see
+        :mod:`vesiflow._r2r`).
     rotational : bool
         Rotational pressure correction (default) or the standard incremental one.
     convection : bool
@@ -613,7 +628,11 @@ class FluidSolver:
         self.boundary = _check_boundary(boundary)
         if threads is None:
             threads = _r2r.default_threads()
-        if isinstance(threads, bool) or not float(threads).is_integer() or int(threads) < 1:
+        try:
+            ok = not isinstance(threads, bool) and float(threads).is_integer() and int(threads) >= 1
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
             raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
         self.threads = int(threads)
         if planner_effort not in _r2r.PLANNER_EFFORTS:
@@ -671,6 +690,7 @@ class FluidSolver:
             self._view.append(view)
             self._eig.append(tuple(
                 _r2r.eig_dst1(n[b], h[b]) if b == a else _r2r.eig_dst2(n[b], h[b]) for b in range(3)))
+        self._offsets = tuple(tuple(int(b == a) for b in range(3)) for a in range(3))
         self._pbuf = pyfftw.empty_aligned(self.shape, dtype=np.float64)
         self._plan("poisson_fwd", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT10"] * 3)
         self._plan("poisson_inv", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT01"] * 3)
@@ -731,15 +751,27 @@ class FluidSolver:
             raise ValueError(f"force must have three components, got {len(comps)}")
         return None, _as_faces(comps, "force", self.face_shapes)
 
+    @contextlib.contextmanager
+    def _numba_threads(self):
+        """Run this solver's Numba kernels on ``self.threads`` threads, then restore."""
+        old = numba.get_num_threads()
+        new = min(self.threads, numba.config.NUMBA_NUM_THREADS)
+        if new != old:
+            numba.set_num_threads(new)
+        try:
+            yield
+        finally:
+            if new != old:
+                numba.set_num_threads(old)
+
     # ------------------------------------------------------ spectral solves
     def _poisson_inplace(self):
         """``_pbuf ← L⁻¹ _pbuf`` (zero mode of the result set to 0)."""
         self.plans["poisson_fwd"].execute()
         lx, ly, lz = self._peig
-        if self.boundary == "wall":
-            _scale_sep(self._pbuf, lx, ly, lz, 0.0, -1.0 / self._norm)
-        else:
-            _scale_sep(self._phat, lx, ly, lz, 0.0, -1.0 / self._norm)
+        hat = self._pbuf if self.boundary == "wall" else self._phat
+        _scale_sep(hat, lx, ly, lz, 0.0, -1.0 / self._norm, 0, 0, 0)
+        hat[0, 0, 0] = 0.0  # the zero mode (eigenvalue 0): zero-mean solution
         self.plans["poisson_inv"].execute()
 
     def _helmholtz_inplace(self, alpha):
@@ -748,13 +780,13 @@ class FluidSolver:
             for a in range(3):
                 self.plans[f"helmholtz_fwd_{'xyz'[a]}"].execute()
                 lx, ly, lz = self._eig[a]
-                _scale_sep(self._view[a], lx, ly, lz, alpha, 1.0 / self._norm)
+                _scale_sep(self._buf[a], lx, ly, lz, alpha, 1.0 / self._norm, *self._offsets[a])
                 self.plans[f"helmholtz_inv_{'xyz'[a]}"].execute()
         else:
             self.plans["helmholtz_fwd"].execute()
             lx, ly, lz = self._peig
             for a in range(3):
-                _scale_sep(self._vhat[a], lx, ly, lz, alpha, 1.0 / self._norm)
+                _scale_sep(self._vhat[a], lx, ly, lz, alpha, 1.0 / self._norm, 0, 0, 0)
             self.plans["helmholtz_inv"].execute()
 
     def solve_poisson(self, rhs) -> np.ndarray:
@@ -765,7 +797,8 @@ class FluidSolver:
         periodic solution can match and is discarded).
         """
         self._pbuf[...] = self._check_scalar(rhs, "rhs")
-        self._poisson_inplace()
+        with self._numba_threads():
+            self._poisson_inplace()
         return self._pbuf.copy()
 
     def solve_helmholtz(self, rhs, alpha: float, component: int) -> np.ndarray:
@@ -787,18 +820,23 @@ class FluidSolver:
         rhs = np.asarray(rhs, dtype=np.float64)
         if rhs.shape != self.face_shapes[component]:
             raise ValueError(f"rhs must have shape {self.face_shapes[component]}, got {rhs.shape}")
+        with self._numba_threads():
+            return self._solve_helmholtz(rhs, alpha, component)
+
+    def _solve_helmholtz(self, rhs, alpha, component):
         if self.boundary == "wall":
             view = self._view[component]
             view[...] = rhs[_sl(component, _INNER)]
             self.plans[f"helmholtz_fwd_{'xyz'[component]}"].execute()
             lx, ly, lz = self._eig[component]
-            _scale_sep(view, lx, ly, lz, alpha, 1.0 / self._norm)
+            _scale_sep(self._buf[component], lx, ly, lz, alpha, 1.0 / self._norm,
+                       *self._offsets[component])
             self.plans[f"helmholtz_inv_{'xyz'[component]}"].execute()
             return self._buf[component].copy()
         self._pbuf[...] = rhs
         self.plans["poisson_fwd"].execute()
         lx, ly, lz = self._peig
-        _scale_sep(self._phat, lx, ly, lz, alpha, 1.0 / self._norm)
+        _scale_sep(self._phat, lx, ly, lz, alpha, 1.0 / self._norm, 0, 0, 0)
         self.plans["poisson_inv"].execute()
         return self._pbuf.copy()
 
@@ -816,7 +854,8 @@ class FluidSolver:
                 u[a][_sl(a, 0)] = 0.0
                 u[a][_sl(a, -1)] = 0.0
         self._pbuf[...] = divergence(u, self.grid, self.boundary)
-        self._poisson_inplace()
+        with self._numba_threads():
+            self._poisson_inplace()
         psi = self._pbuf.copy()
         g = gradient_to_faces(psi, self.grid, self.boundary)
         out = tuple(c - gc for c, gc in zip(u, g))
@@ -874,6 +913,12 @@ class FluidSolver:
         rot = 1.0 if self.rotational else 0.0
         timer = _Timer(timings)
         p_new = np.empty(self.shape)
+        with self._numba_threads():
+            self._step(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer)
+        self.pressure = p_new
+        return out, p_new
+
+    def _step(self, u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer):
         if self.boundary == "wall":
             ihx, ihy, ihz = self._ih
             bx, by, bz = self._buf
@@ -897,8 +942,6 @@ class FluidSolver:
             timer.lap("correction")
         else:
             self._step_periodic(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer)
-        self.pressure = p_new
-        return out, p_new
 
     def _zero_faces(self):
         z = getattr(self, "_zf", None)
