@@ -7,6 +7,8 @@ configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/shapes.smk"
+include: "workflow/rules/simulate.smk"
+include: "workflow/rules/sweep.smk"
 
 
 rule all:

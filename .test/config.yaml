@@ -6,3 +6,9 @@ sweep:
   prolate: [0.9]
 shape:
   equivalent_radius: 0.18
+model:
+  Re: 0.01
+run:
+  t_end: 2.0e-4
+  dt: 5.0e-6
+  diagnostics_every: 10

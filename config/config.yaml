@@ -6,3 +6,11 @@ sweep:
   prolate: [0.75, 0.80, 0.85, 0.90, 0.95]
 shape:
   equivalent_radius: 0.2
+model:              # vesiflow.params.Params; omitted keys take the paper's values
+  Re: 0.01
+  We: 1.0e-4
+  Wc: 0.3
+run:
+  t_end: 0.02
+  diagnostics_every: 20
+  output_interval: 0.005

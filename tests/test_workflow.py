@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import xarray as xr
 
@@ -37,7 +38,43 @@ def test_end_to_end_on_the_test_config(tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     table = xr.load_dataset(tmp_path / "results" / "shapes.nc")
     assert sorted(table.case.values) == ["oblate-tau0.900-n16", "prolate-tau0.900-n16"]
-    assert (tmp_path / "results" / "figures" / "initial_shapes.png").stat().st_size > 10_000
-    for case in table.case.values:
-        assert (tmp_path / "results" / "logs" / "initial_shape" / f"{case}.log").exists()
-        assert (tmp_path / "results" / "benchmarks" / "initial_shape" / f"{case}.tsv").exists()
+    for fig in ("initial_shapes", "phase_diagram", "shape_gallery", "time_series", "cross_sections"):
+        assert (tmp_path / "results" / "figures" / f"{fig}.png").stat().st_size > 10_000, fig
+    sweep = xr.load_dataset(tmp_path / "results" / "sweep.nc")
+    assert list(sweep.case.values) == ["oblate-tau0.900-n16", "prolate-tau0.900-n16"]
+    assert list(sweep.family.values) == ["oblate", "prolate"]
+    # the .test config runs 40 steps of dt = 5e-6
+    np.testing.assert_allclose(sweep.t_final, 2e-4, rtol=1e-12)
+    for name, var in sweep.variables.items():
+        assert var.attrs.get("long_name") and "units" in var.attrs, name
+    for rule in ("initial_shape", "simulate", "case_summary"):
+        for case in table.case.values:
+            assert (tmp_path / "results" / "logs" / rule / f"{case}.log").exists(), rule
+            assert (tmp_path / "results" / "benchmarks" / rule / f"{case}.tsv").exists(), rule
+    # the per-case runs open lazily as one dataset (the README's analysis example)
+    runs = xr.open_mfdataset(sorted((tmp_path / "results" / "cases").glob("*/run.nc")), combine="nested",
+                             concat_dim="case")
+    assert runs.sizes["case"] == 2 and runs.phi.chunks is not None
+    runs.close()
+
+
+def test_schema_model_and_run_sections_match_params():
+    # The schema is the workflow's first gate; Params is the authoritative validation. They must
+    # name the same fields with the same choices and bounds.
+    import yaml
+    from dataclasses import fields
+
+    from vesiflow.params import _CHOICES, _RANGES, Params
+
+    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    props = {**schema["properties"]["model"]["properties"], **schema["properties"]["run"]["properties"]}
+    assert set(props) == {f.name for f in fields(Params)}
+    for name, spec in props.items():
+        if name in _CHOICES:
+            assert tuple(spec["enum"]) == _CHOICES[name], name
+            continue
+        lo, hi, lo_inc, hi_inc = _RANGES[name]
+        if lo is not None:
+            assert spec["minimum" if lo_inc else "exclusiveMinimum"] == lo, name
+        if hi is not None:
+            assert spec["maximum" if hi_inc else "exclusiveMaximum"] == hi, name

@@ -15,9 +15,9 @@ import xarray as xr
 
 from vesiflow import integrals, shapes
 from vesiflow.grid import Grid
-from vesiflow.io import grid_dataset, level_set_variable, provenance, write_netcdf
+from vesiflow.io import grid_dataset, grid_from_dataset, level_set_variable, provenance, write_netcdf
 
-__all__ = ["CaseSpec", "cases_from_config", "initial_shape_dataset", "write_initial_shape"]
+__all__ = ["CaseSpec", "cases_from_config", "initial_shape_dataset", "write_initial_shape", "run_case"]
 
 log = logging.getLogger(__name__)
 
@@ -105,3 +105,20 @@ def initial_shape_dataset(spec: CaseSpec) -> xr.Dataset:
 def write_initial_shape(spec: CaseSpec, path) -> None:
     """Build the initial shape of ``spec`` and write it atomically to ``path`` (netCDF)."""
     write_netcdf(initial_shape_dataset(spec), path)
+
+
+def run_case(init_path, params: Mapping | None, out_path, threads: int | None = None) -> None:
+    """Relax the initial shape in ``init_path`` with ``params`` (fields of
+    :class:`~vesiflow.params.Params`) and write the run dataset atomically to ``out_path``."""
+    from vesiflow.params import Params
+    from vesiflow.simulate import simulate
+
+    params = Params.from_dict(params)
+    with xr.open_dataset(init_path) as init:
+        grid = grid_from_dataset(init)
+        phi0 = init.phi.values.astype("float64")
+        case_attrs = {k: init.attrs[k] for k in ("case", "family", "tau_target") if k in init.attrs}
+    log.info("%s: running %s to t = %g", case_attrs.get("case", init_path), grid, params.t_end)
+    ds = simulate(phi0, grid, params, threads=threads, extra_attrs={"case": case_attrs})
+    ds.attrs.update(case_attrs)
+    write_netcdf(ds, out_path)

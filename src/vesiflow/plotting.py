@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-__all__ = ["initial_shapes_figure"]
+__all__ = ["initial_shapes_figure", "phase_diagram", "shape_gallery", "time_series", "cross_sections"]
 
 _MARKERS = {"oblate": "o", "prolate": "s", "dumbbell": "^"}
 
@@ -54,3 +54,125 @@ def initial_shapes_figure(table: str | Path | xr.Dataset, path: str | Path) -> P
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _load(ds) -> xr.Dataset:
+    return ds if isinstance(ds, xr.Dataset) else xr.load_dataset(ds)
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
+def phase_diagram(sweep, path, reference=None) -> Path:
+    """Final reduced bending energy against final reduced volume, one marker per family; the
+    initial states as open markers; axisymmetric reference branches (dataset with dims
+    ``branch``, ``tau`` and variable ``energy``) as lines when given."""
+    plt = _pyplot()
+    ds = _load(sweep)
+    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    if reference is not None:
+        ref = _load(reference)
+        for br in ref.branch.values:
+            e = ref.energy.sel(branch=br)
+            ax.plot(ref.tau, e, "-", lw=1, label=f"{br} (axisymmetric)")
+    for fam in dict.fromkeys(ds.family.values.tolist()):
+        sel = ds.where(ds.family == fam, drop=True)
+        m = _MARKERS.get(fam, "x")
+        line, = ax.plot(sel.tau_final, sel.energy_final, m, label=f"{fam}, relaxed")
+        ax.plot(sel.tau_initial, sel.energy_initial, m, mfc="none", color=line.get_color(), alpha=0.6,
+                label=f"{fam}, initial")
+    ax.set_xlabel(r"reduced volume $\tau$ (eq 28)")
+    ax.set_ylabel(r"reduced bending energy $e=\int H^2\,dS/16\pi$")
+    ax.legend(fontsize=8)
+    ax.set_title("phase diagram")
+    return _save(fig, path)
+
+
+def _mesh(phi: np.ndarray, spacing):
+    from skimage.measure import marching_cubes
+
+    verts, faces, _, _ = marching_cubes(phi, level=0.0, spacing=spacing)
+    return verts, faces
+
+
+def shape_gallery(sweep, path) -> Path:
+    """3D iso-surfaces φ = 0 of the final shapes (marching cubes), ordered by final τ."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    plt = _pyplot()
+    ds = _load(sweep)
+    order = np.argsort(ds.tau_final.values)
+    n = len(order)
+    ncols = min(n, 5)
+    nrows = int(np.ceil(n / ncols))
+    fig = plt.figure(figsize=(2.6 * ncols, 2.8 * nrows), constrained_layout=True)
+    spacing = tuple(float(ds[c][1] - ds[c][0]) for c in "xyz")
+    for k, i in enumerate(order):
+        c = ds.isel(case=int(i))
+        ax = fig.add_subplot(nrows, ncols, k + 1, projection="3d")
+        phi = c.phi_final.values.astype(np.float64)
+        if phi.min() < 0 < phi.max():
+            verts, faces = _mesh(phi, spacing)
+            verts += np.array([float(ds[a][0]) for a in "xyz"])  # cell centres: first at lower + h/2
+            ax.add_collection3d(Poly3DCollection(verts[faces], facecolors="tab:red", linewidths=0, alpha=0.9,
+                                                 shade=True))
+        lim = (0, spacing[0] * phi.shape[0])
+        ax.set_xlim(lim), ax.set_ylim(lim), ax.set_zlim(lim)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_axis_off()
+        ax.set_title(f"{c.family.item()} τ={float(c.tau_final):.3f}\ne={float(c.energy_final):.3f}", fontsize=8)
+    return _save(fig, path)
+
+
+def time_series(sweep, path) -> Path:
+    """Reduced bending energy, area drift and volume drift against time for every case."""
+    plt = _pyplot()
+    ds = _load(sweep)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    for name, ax in zip(("energy", "area_drift", "volume_drift"), axes):
+        for i in range(ds.sizes["case"]):
+            c = ds.isel(case=i)
+            ax.plot(ds.time, c[name], lw=1, label=c.case.item())
+        ax.set_xlabel("time")
+        ax.set_ylabel(ds[name].attrs.get("long_name", name), fontsize=8)
+    axes[0].legend(fontsize=6, ncol=2)
+    return _save(fig, path)
+
+
+def cross_sections(sweep, path) -> Path:
+    """Mid-plane (y = 0.5) slices of the final pressure with the membrane (φ = 0) on top, as in
+    the paper's figures."""
+    plt = _pyplot()
+    ds = _load(sweep)
+    order = np.argsort(ds.tau_final.values)
+    n = len(order)
+    ncols = min(n, 5)
+    nrows = int(np.ceil(n / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(2.6 * ncols, 2.6 * nrows), squeeze=False,
+                             constrained_layout=True)
+    for ax in axes.flat:
+        ax.set_axis_off()
+    for k, i in enumerate(order):
+        c = ds.isel(case=int(i))
+        ax = axes.flat[k]
+        p = c.pressure_midplane.values
+        vmax = float(np.abs(p).max()) or 1.0
+        ax.pcolormesh(ds.x, ds.z, p.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        ax.contour(ds.x, ds.z, c.phi_midplane.values.T, levels=[0.0], colors="k", linewidths=1)
+        ax.set_aspect("equal")
+        ax.set_title(f"{c.family.item()} τ={float(c.tau_final):.3f}", fontsize=8)
+    return _save(fig, path)
+
+
+#: The sweep's figures by name (``results/figures/<name>.png``), each drawn from ``sweep.nc`` alone.
+FIGURES = {
+    "phase_diagram": phase_diagram,
+    "shape_gallery": shape_gallery,
+    "time_series": time_series,
+    "cross_sections": cross_sections,
+}

@@ -10,7 +10,7 @@ import xarray as xr
 
 from vesiflow.io import provenance, write_netcdf
 
-__all__ = ["shapes_table", "write_shapes_table"]
+__all__ = ["shapes_table", "write_shapes_table", "case_summary", "write_case_summary", "sweep_dataset", "write_sweep"]
 
 _SCALARS = ("tau_exact", "tau_discrete", "area_exact", "area_discrete", "volume_exact", "volume_discrete",
             "energy", "thinnest_cells")
@@ -49,3 +49,86 @@ def shapes_table(paths: Sequence[str | Path]) -> xr.Dataset:
 
 def write_shapes_table(paths: Sequence[str | Path], path: str | Path) -> None:
     write_netcdf(shapes_table(paths), path)
+
+
+# ----------------------------------------------------------------------------- runs
+_FINAL = {
+    "tau_initial": ("reduced_volume", 0, "reduced volume at t = 0 (eq 28)"),
+    "tau_final": ("reduced_volume", -1, "reduced volume at the end of the run (eq 28)"),
+    "energy_initial": ("energy", 0, "reduced bending energy e at t = 0"),
+    "energy_final": ("energy", -1, "reduced bending energy e at the end of the run"),
+    "area_drift_final": ("area_drift", -1, "relative area change over the run"),
+    "volume_drift_final": ("volume_drift", -1, "relative volume change over the run"),
+    "t_final": ("time", -1, "time reached"),
+}
+#: diagnostics carried to the sweep on a common time axis
+SERIES = ("energy", "reduced_volume", "area_drift", "volume_drift", "kinetic_energy", "total_energy")
+
+
+def _midplane(da: xr.DataArray) -> xr.DataArray:
+    ny = da.sizes["y"]
+    return da.isel(y=[(ny - 1) // 2, ny // 2]).mean("y")
+
+
+def case_summary(run: str | Path | xr.Dataset) -> xr.Dataset:
+    """One case reduced: final/initial scalars, the diagnostics on ``time``, the final φ
+    (float32) and the mid-plane (y = 0.5) slices of the final φ and pressure."""
+    ds = run if isinstance(run, xr.Dataset) else xr.load_dataset(run)
+    out = xr.Dataset(coords={"x": ds.x, "y": ds.y, "z": ds.z, "time": ds.time})
+    for name, (src, idx, long_name) in _FINAL.items():
+        value = ds[src].values[idx] if src != "time" else ds.time.values[idx]
+        out[name] = ((), float(value), {"long_name": long_name, "units": "1"})
+    for name in SERIES:
+        out[name] = ds[name]
+    final = ds.isel(snapshot_time=-1).drop_vars("snapshot_time")
+    out["phi_final"] = final.phi.astype(np.float32).assign_attrs(
+        long_name="level set at the end of the run (membrane at phi = 0)", units="1")
+    out["phi_midplane"] = _midplane(final.phi).assign_attrs(
+        long_name="final level set on the mid-plane y = 0.5", units="1")
+    out["pressure_midplane"] = _midplane(final.pressure).assign_attrs(
+        long_name="final pressure on the mid-plane y = 0.5", units="1")
+    out.attrs = dict(ds.attrs)
+    out.attrs["title"] = f"vesiflow case summary {ds.attrs.get('case', '')}"
+    return out
+
+
+def write_case_summary(run_path, path) -> None:
+    write_netcdf(case_summary(run_path), path)
+
+
+def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101) -> xr.Dataset:
+    """All cases on a ``case`` dimension (sorted by family, then target τ): coordinates
+    ``family``, ``tau_target``; the scalars of :func:`case_summary`; the diagnostics of
+    :data:`SERIES` interpolated onto a common ``time`` axis from 0 to the shortest run's end;
+    the final φ of every case (float32) and the mid-plane slices. All cases share one grid."""
+    items = []
+    for path in summaries:
+        with xr.open_dataset(path) as ds:
+            items.append(ds.load())
+    if not items:
+        raise ValueError("sweep_dataset needs at least one case summary")
+    items.sort(key=lambda d: (d.attrs.get("family", ""), float(d.attrs.get("tau_target", 0.0))))
+    t_common = np.linspace(0.0, min(float(d.time.values[-1]) for d in items), n_times)
+    rows = []
+    for d in items:
+        row = d.drop_dims("time")
+        for name in SERIES:
+            row[name] = ("time", np.interp(t_common, d.time.values, d[name].values), d[name].attrs)
+        rows.append(row.expand_dims(case=[d.attrs["case"]]))
+    out = xr.concat(rows, dim="case", combine_attrs="override")
+    out.attrs = {}
+    out = out.assign_coords(
+        time=("time", t_common, {"long_name": "dimensionless time (common axis of the sweep)", "units": "1"}),
+        case=("case", out.case.values, {"long_name": "sweep case id", "units": "1"}),
+        family=("case", [d.attrs["family"] for d in items], {"long_name": "shape family", "units": "1"}),
+        tau_target=("case", np.array([float(d.attrs["tau_target"]) for d in items]),
+                    {"long_name": "target reduced volume of the initial shape (eq 28)", "units": "1"}),
+    )
+    out.attrs.update(provenance({"cases": [str(p) for p in summaries],
+                                 "params": items[0].attrs.get("config", "")}))
+    out.attrs["title"] = "vesiflow sweep"
+    return out
+
+
+def write_sweep(summaries: Sequence[str | Path], path) -> None:
+    write_netcdf(sweep_dataset(summaries), path)

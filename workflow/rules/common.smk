@@ -10,6 +10,7 @@ CASES = {case.id: case for case in cases_from_config(config)}
 
 wildcard_constraints:
     case="|".join(sorted(CASES)),
+    figure="phase_diagram|shape_gallery|time_series|cross_sections",
 
 
 def case_params(wildcards):
@@ -20,5 +21,22 @@ def init_files():
     return expand("results/cases/{case}/init.nc", case=sorted(CASES))
 
 
+def summary_files():
+    return expand("results/cases/{case}/summary.nc", case=sorted(CASES))
+
+
+def model_params(wildcards):
+    """The solver parameters (vesiflow.params.Params fields): the model and run sections."""
+    return {**config.get("model", {}), **config.get("run", {})}
+
+
+FIGURES = ["phase_diagram", "shape_gallery", "time_series", "cross_sections"]
+
+
 def all_outputs():
-    return ["results/shapes.nc", "results/figures/initial_shapes.png"]
+    return [
+        "results/shapes.nc",
+        "results/figures/initial_shapes.png",
+        "results/sweep.nc",
+        *expand("results/figures/{figure}.png", figure=FIGURES),
+    ]

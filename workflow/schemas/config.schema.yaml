@@ -37,4 +37,95 @@ properties:
         exclusiveMinimum: 0.0
         maximum: 0.5
     default: {}
+  model:
+    description: physical parameters of the model (paper section 3.1); defaults are the paper's
+    type: object
+    additionalProperties: false
+    properties:
+      Re:
+        description: Reynolds number (inertia; viscosity is 1)
+        type: number
+        exclusiveMinimum: 0.0
+      We:
+        description: Weissenberg number of the area elasticity (forces enter as F_e/We)
+        type: number
+        exclusiveMinimum: 0.0
+      Wc:
+        description: bending number (forces enter as F_c/Wc)
+        type: number
+        exclusiveMinimum: 0.0
+      alpha:
+        description: bending modulus of A(H) = alpha (H - c0)^2
+        type: number
+        exclusiveMinimum: 0.0
+      lam:
+        description: elastic modulus of E'(r) = lam (r - 1)
+        type: number
+        minimum: 0.0
+      c0:
+        description: spontaneous curvature
+        type: number
+      eps_cells:
+        description: delta half-width in cells (epsilon = eps_cells * dx)
+        type: number
+        minimum: 0.5
+        maximum: 4.0
+      delta_form:
+        description: regularised delta
+        enum: [renormalised, eq21]
+      elastic_form:
+        description: elastic force discretisation
+        enum: [variational, paper]
+      transport_scheme:
+        description: time integrator of the WENO5 transport
+        enum: [euler, ssp-rk3]
+      boundary:
+        description: velocity boundary condition
+        enum: [wall, periodic]
+      time_stepping:
+        description: membrane-force time stepping
+        enum: [explicit]
+      area_constraint:
+        description: stiffness of the optional global area constraint (0 = off)
+        type: number
+        minimum: 0.0
+  run:
+    description: time stepping and output of each run
+    type: object
+    additionalProperties: false
+    properties:
+      t_end:
+        description: end time
+        type: number
+        exclusiveMinimum: 0.0
+      dt:
+        description: fixed time step (omit for the largest stable step)
+        type: number
+        exclusiveMinimum: 0.0
+      dt_safety:
+        description: safety factor on the stability limits
+        type: number
+        exclusiveMinimum: 0.0
+        maximum: 1.0
+      cfl:
+        description: advective CFL number
+        type: number
+        exclusiveMinimum: 0.0
+        maximum: 1.0
+      output_interval:
+        description: time between phi/pressure snapshots (omit for the first and last only)
+        type: number
+        exclusiveMinimum: 0.0
+      diagnostics_every:
+        description: steps between diagnostics records
+        type: integer
+        minimum: 1
+      max_steps:
+        description: stop after this many steps
+        type: integer
+        minimum: 1
+      equilibrium_tol:
+        description: stop when |dE/dt|/E falls below this
+        type: number
+        exclusiveMinimum: 0.0
 required: [grid, sweep]

@@ -1,0 +1,65 @@
+"""Per-rule functions on tiny prepared inputs: run_case, case_summary, sweep_dataset, figures."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from vesiflow import plotting
+from vesiflow.cases import CaseSpec, run_case, write_initial_shape
+from vesiflow.sweep import case_summary, sweep_dataset, write_case_summary
+
+PARAMS = {"t_end": 1e-4, "dt": 5e-6, "diagnostics_every": 5, "output_interval": 5e-5}
+
+
+@pytest.fixture(scope="module")
+def summaries(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cases")
+    out = []
+    for family in ("prolate", "oblate"):
+        spec = CaseSpec(family, 0.9, 16, 0.18)
+        init, run, summ = (root / spec.id / f for f in ("init.nc", "run.nc", "summary.nc"))
+        with pytest.warns(UserWarning, match="thinnest part"):
+            write_initial_shape(spec, init)
+        run_case(init, PARAMS, run, threads=1)
+        write_case_summary(run, summ)
+        out.append(summ)
+    return out
+
+
+def test_run_dataset(summaries):
+    run = xr.load_dataset(summaries[0].parent / "run.nc")
+    assert run.attrs["case"] == "prolate-tau0.900-n16" and run.attrs["stop_reason"] == "t_end"
+    np.testing.assert_allclose(run.time[-1], 1e-4, rtol=1e-12)
+    np.testing.assert_allclose(run.snapshot_time, [0, 5e-5, 1e-4], rtol=1e-9)
+    assert run.phi.dtype == np.float32 and run.phi.dims == ("snapshot_time", "x", "y", "z")
+    assert float(run.area_drift[0]) == 0.0 and float(run.volume_drift[0]) == 0.0
+    assert np.all(run.max_divergence < 1e-8)  # MAC projection: round-off
+    for name, var in run.variables.items():
+        assert var.attrs.get("long_name") and "units" in var.attrs, name
+
+
+def test_case_summary_matches_run(summaries):
+    run = xr.load_dataset(summaries[0].parent / "run.nc")
+    summ = case_summary(run)
+    assert float(summ.tau_final) == float(run.reduced_volume[-1])
+    assert float(summ.energy_initial) == float(run.energy[0])
+    np.testing.assert_array_equal(summ.phi_final, run.phi.isel(snapshot_time=-1))
+    assert summ.phi_midplane.dims == ("x", "z") and summ.pressure_midplane.dims == ("x", "z")
+
+
+def test_sweep_dataset_orders_and_aligns_cases(summaries):
+    sweep = sweep_dataset(summaries, n_times=11)
+    assert list(sweep.case.values) == ["oblate-tau0.900-n16", "prolate-tau0.900-n16"]
+    assert sweep.energy.dims == ("case", "time") and sweep.sizes["time"] == 11
+    prolate = xr.load_dataset(summaries[0])
+    # the common time axis hits the recorded times of this run, so interpolation is exact there
+    np.testing.assert_allclose(sweep.energy.sel(case="prolate-tau0.900-n16").values[[0, -1]],
+                               prolate.energy.values[[0, -1]], rtol=1e-12)
+    np.testing.assert_array_equal(sweep.phi_final.sel(case="prolate-tau0.900-n16"), prolate.phi_final)
+
+
+def test_figures_from_the_sweep(summaries, tmp_path):
+    sweep = sweep_dataset(summaries)
+    for name, draw in plotting.FIGURES.items():
+        path = draw(sweep, tmp_path / f"{name}.png")
+        assert path.stat().st_size > 10_000, name

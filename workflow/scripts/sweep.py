@@ -1,0 +1,5 @@
+from vesiflow.io import logged
+from vesiflow.sweep import write_sweep
+
+with logged(snakemake.log[0]):
+    write_sweep(list(snakemake.input), snakemake.output[0])
