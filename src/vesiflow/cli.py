@@ -1,0 +1,168 @@
+"""The ``vesiflow`` command line: ``init``, ``run``, ``reduce``, ``plot`` (each with ``--help``).
+
+Every input is validated before any work; a bad value is reported with the field, the value
+and the allowed range, the exit status is 2 and nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+log = logging.getLogger("vesiflow.cli")
+
+_PRIMITIVES = {"sphere": ("radius",), "ellipsoid": ("a", "b", "c"), "torus": ("R", "r"),
+               "dumbbell": ("alpha", "w", "r")}
+_FAMILIES = ("oblate", "prolate", "dumbbell-family")
+
+
+class UsageError(ValueError):
+    """Bad input: reported without a traceback, exit status 2."""
+
+
+def _load_params(path: str | None, section: str | None) -> dict:
+    """Parameters from a YAML file: the whole file, or the merge of the comma-separated
+    top-level sections (e.g. ``model,run`` of the workflow config)."""
+    if path is None:
+        return {}
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise UsageError(f"cannot read parameter file {path}: {exc}") from exc
+    if not isinstance(data, dict):
+        raise UsageError(f"parameter file {path} must hold a mapping of parameter names to values")
+    if section:
+        merged = {}
+        for name in section.split(","):
+            if name not in data:
+                raise UsageError(f"parameter file {path} has no section {name!r} (sections: {sorted(data)})")
+            if not isinstance(data[name], dict):
+                raise UsageError(f"section {name!r} of {path} must be a mapping")
+            merged.update(data[name])
+        data = merged
+    return data
+
+
+def _cmd_init(args) -> None:
+    from vesiflow import shapes
+    from vesiflow.cases import CaseSpec, write_initial_shape
+    from vesiflow.grid import Grid
+    from vesiflow.io import grid_dataset, level_set_variable, provenance, write_netcdf
+
+    if args.shape in _FAMILIES:
+        if args.tau is None:
+            raise UsageError(f"--tau is required for the {args.shape} family")
+        family = "dumbbell" if args.shape == "dumbbell-family" else args.shape
+        spec = CaseSpec(family, args.tau, args.n, args.R0 if args.R0 is not None else shapes.DEFAULT_R0)
+        write_initial_shape(spec, args.output)
+        return
+    names = _PRIMITIVES[args.shape]
+    values = {k: getattr(args, k) for k in names}
+    missing = [k for k, v in values.items() if v is None]
+    if missing:
+        raise UsageError(f"--{' --'.join(missing)} required for a {args.shape}")
+    grid = Grid(args.n)
+    phi, info = getattr(shapes, args.shape)(grid, **values, info=True)
+    ds = grid_dataset(grid)
+    ds["phi"] = level_set_variable(phi)
+    ds.attrs.update(provenance({"shape": args.shape, **values}))
+    ds.attrs.update(info.to_attrs())
+    ds.attrs.update({"case": f"{args.shape}-n{args.n}", "family": args.shape, "tau_target": info.tau})
+    write_netcdf(ds, args.output)
+
+
+def _cmd_run(args) -> None:
+    from vesiflow.cases import run_case
+    from vesiflow.params import Params
+
+    params = _load_params(args.params, args.section)
+    for item in args.set or []:
+        key, _, value = item.partition("=")
+        if not _:
+            raise UsageError(f"--set expects KEY=VALUE, got {item!r}")
+        import yaml
+
+        params[key] = yaml.safe_load(value)
+    Params.from_dict(params)  # validate before reading the input or writing anything
+    if not Path(args.input).exists():
+        raise UsageError(f"initial shape {args.input} does not exist")
+    run_case(args.input, params, args.output, threads=args.threads)
+
+
+def _cmd_reduce(args) -> None:
+    from vesiflow.sweep import write_case_summary, write_sweep
+
+    if args.what == "case":
+        if len(args.inputs) != 1:
+            raise UsageError("reduce case takes exactly one run.nc")
+        write_case_summary(args.inputs[0], args.output)
+    else:
+        write_sweep(args.inputs, args.output)
+
+
+def _cmd_plot(args) -> None:
+    from vesiflow import plotting
+
+    plotting.FIGURES[args.figure](args.input, args.output)
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="vesiflow", description="Eulerian level-set relaxation of lipid vesicles "
+                                 "(Milcent 2011).")
+    ap.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("init", help="write an initial shape to netCDF")
+    p.add_argument("shape", choices=sorted(_PRIMITIVES) + list(_FAMILIES),
+                   help="a shape with explicit parameters, or a family at a target --tau")
+    p.add_argument("-n", type=int, default=32, help="cells per axis of the [0,1]^3 grid (default 32)")
+    p.add_argument("--tau", type=float, help="target reduced volume (families)")
+    p.add_argument("--R0", type=float, help="equivalent-sphere radius sqrt(S/4 pi) of a family")
+    for name in sorted({k for v in _PRIMITIVES.values() for k in v}):
+        p.add_argument(f"--{name}", type=float, help=f"shape parameter {name}")
+    p.add_argument("-o", "--output", required=True, help="output netCDF file")
+    p.set_defaults(func=_cmd_init)
+
+    p = sub.add_parser("run", help="relax an initial shape with the solver")
+    p.add_argument("input", help="initial shape (netCDF from `vesiflow init`)")
+    p.add_argument("--params", help="YAML file of solver parameters (vesiflow.params.Params fields)")
+    p.add_argument("--section", help="comma-separated sections of the YAML file to merge, e.g. model,run")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one parameter")
+    p.add_argument("--threads", type=int, default=None, help="FFTW threads")
+    p.add_argument("-o", "--output", required=True, help="output run netCDF file")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("reduce", help="summarise a run, or gather case summaries into a sweep dataset")
+    p.add_argument("what", choices=("case", "sweep"))
+    p.add_argument("inputs", nargs="+")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=_cmd_reduce)
+
+    p = sub.add_parser("plot", help="draw a figure of a sweep dataset")
+    p.add_argument("figure", choices=("phase_diagram", "shape_gallery", "time_series", "cross_sections"))
+    p.add_argument("input", help="sweep.nc")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=_cmd_plot)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    if args.verbose:
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    try:
+        args.func(args)
+    except (UsageError, ValueError) as exc:
+        print(f"vesiflow {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

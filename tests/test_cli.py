@@ -1,0 +1,62 @@
+"""The vesiflow command line: round trip on a tiny grid, clear errors, nothing written on bad input."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from vesiflow import shapes
+from vesiflow.cli import main
+from vesiflow.grid import Grid
+
+
+@pytest.mark.parametrize("command", ["init", "run", "reduce", "plot"])
+def test_help(command):
+    out = subprocess.run([sys.executable, "-m", "vesiflow.cli", command, "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "usage: vesiflow" in out.stdout
+
+
+def test_init_run_reduce_round_trip(tmp_path):
+    init = tmp_path / "init.nc"
+    assert main(["init", "ellipsoid", "-n", "16", "--a", "0.3", "--b", "0.25", "--c", "0.2", "-o", str(init)]) == 0
+    ds = xr.load_dataset(init)
+    np.testing.assert_array_equal(ds.phi.values, shapes.ellipsoid(Grid(16), 0.3, 0.25, 0.2))
+    params = tmp_path / "config.yaml"
+    params.write_text("grid: {n: 16}\nmodel:\n  Re: 0.01\nrun:\n  t_end: 5.0e-5\n  dt: 5.0e-6\n")
+    run = tmp_path / "run.nc"
+    assert main(["run", str(init), "--params", str(params), "--section", "model,run", "-o", str(run)]) == 0
+    out = xr.load_dataset(run)
+    assert out.step.values[-1] == 10 and out.attrs["stop_reason"] == "t_end"
+    summary = tmp_path / "summary.nc"
+    assert main(["reduce", "case", str(run), "-o", str(summary)]) == 0
+    assert float(xr.load_dataset(summary).t_final) == pytest.approx(5e-5)
+
+
+@pytest.mark.parametrize("yaml_text, args, message", [
+    ("model:\n  Reynolds: 0.01\n", ["--section", "model"], "unknown parameter(s) ['Reynolds']"),
+    ("run:\n  t_end: -1\n", ["--section", "run"], "t_end = -1 is out of range; allowed (0, inf)"),
+    ("run:\n  diagnostics_every: 2.5\n", ["--section", "run"], "diagnostics_every must be an integer"),
+    ("model:\n  delta_form: gaussian\n", ["--section", "model"], "delta_form = 'gaussian' is not allowed"),
+    ("model: {}\n", ["--section", "physics"], "has no section 'physics'"),
+    ("- 1\n- 2\n", [], "must hold a mapping"),
+])
+def test_invalid_parameters_fail_before_any_work(tmp_path, capsys, yaml_text, args, message):
+    init = tmp_path / "missing-is-fine-we-fail-first.nc"
+    params = tmp_path / "p.yaml"
+    params.write_text(yaml_text)
+    out = tmp_path / "run.nc"
+    assert main(["run", str(init), "--params", str(params), *args, "-o", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_bad_shape_parameters(tmp_path, capsys):
+    out = tmp_path / "init.nc"
+    assert main(["init", "sphere", "-n", "16", "--radius", "-0.1", "-o", str(out)]) == 2
+    assert "radius" in capsys.readouterr().err and not out.exists()
+    assert main(["init", "oblate", "-n", "16", "-o", str(out)]) == 2
+    assert "--tau is required" in capsys.readouterr().err
+    assert main(["init", "dumbbell-family", "-n", "32", "--tau", "0.95", "-o", str(out)]) == 2
+    assert "reachable range" in capsys.readouterr().err and not out.exists()
