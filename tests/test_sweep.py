@@ -63,3 +63,16 @@ def test_figures_from_the_sweep(summaries, tmp_path):
     for name, draw in plotting.FIGURES.items():
         path = draw(sweep, tmp_path / f"{name}.png")
         assert path.stat().st_size > 10_000, name
+
+
+def test_sweep_with_reference_branches(summaries):
+    from vesiflow.reference import branch_energy, tabulate_branches
+
+    table = tabulate_branches(np.round(np.linspace(0.85, 1.0, 16), 12), ("prolate", "oblate"))
+    sweep = sweep_dataset(summaries, reference=table)
+    row = sweep.sel(case="prolate-tau0.900-n16")
+    tau = float(row.tau_final)
+    assert 0.85 <= tau <= 1.0  # measured 0.97 at 16³: inside the table
+    assert float(row.energy_reference) == pytest.approx(float(branch_energy("prolate", tau, table=table)), rel=1e-12)
+    assert float(row.energy_excess) == pytest.approx(float(row.energy_final) / float(row.energy_reference) - 1)
+    assert sweep.branch_energy.dims == ("branch", "tau_reference")

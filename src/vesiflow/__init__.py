@@ -6,7 +6,7 @@ The curated public API; submodules hold the rest (``vesiflow.levelset``, ``vesif
 __version__ = "0.1.0"
 
 from vesiflow.grid import Grid
-from vesiflow import shapes
+from vesiflow import reference, shapes
 from vesiflow.integrals import area, reduced_bending_energy, reduced_volume, volume, willmore_energy
 from vesiflow.levelset import (
     curvatures,
@@ -39,6 +39,7 @@ __all__ = [
     "__version__",
     "Grid",
     "shapes",
+    "reference",
     "area",
     "volume",
     "reduced_volume",

@@ -68,18 +68,16 @@ def _save(fig, path) -> Path:
     return path
 
 
-def phase_diagram(sweep, path, reference=None) -> Path:
+def phase_diagram(sweep, path) -> Path:
     """Final reduced bending energy against final reduced volume, one marker per family; the
-    initial states as open markers; axisymmetric reference branches (dataset with dims
-    ``branch``, ``tau`` and variable ``energy``) as lines when given."""
+    initial states as open markers; the axisymmetric reference branches (``branch_energy`` of
+    the sweep dataset, when it has them) as lines."""
     plt = _pyplot()
     ds = _load(sweep)
     fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    if reference is not None:
-        ref = _load(reference)
-        for br in ref.branch.values:
-            e = ref.energy.sel(branch=br)
-            ax.plot(ref.tau, e, "-", lw=1, label=f"{br} (axisymmetric)")
+    if "branch_energy" in ds:
+        for br in ds.branch.values:
+            ax.plot(ds.tau_reference, ds.branch_energy.sel(branch=br), "-", lw=1, label=f"{br} (axisymmetric)")
     for fam in dict.fromkeys(ds.family.values.tolist()):
         sel = ds.where(ds.family == fam, drop=True)
         m = _MARKERS.get(fam, "x")

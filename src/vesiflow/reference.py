@@ -991,6 +991,15 @@ def _format_table(ds: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
+def write_table(path, c0: float = 0.0, taus: Sequence[float] = DEFAULT_TAUS) -> None:
+    """Tabulate the branches (:func:`tabulate_branches`) and write them atomically to ``path``."""
+    from vesiflow.io import provenance, write_netcdf
+
+    ds = tabulate_branches(taus, BRANCHES, c0)
+    ds.attrs.update({k: v for k, v in provenance({"c0": c0}).items() if k not in ds.attrs})
+    write_netcdf(ds, path)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m vesiflow.reference",
                                      description=__doc__.split("\n\n")[0])

@@ -96,11 +96,19 @@ def write_case_summary(run_path, path) -> None:
     write_netcdf(case_summary(run_path), path)
 
 
-def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101) -> xr.Dataset:
+#: the axisymmetric branch each family is compared with (the prolate branch continues to dumbbells)
+REFERENCE_BRANCH = {"oblate": "oblate", "prolate": "prolate", "dumbbell": "prolate"}
+
+
+def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference=None) -> xr.Dataset:
     """All cases on a ``case`` dimension (sorted by family, then target τ): coordinates
     ``family``, ``tau_target``; the scalars of :func:`case_summary`; the diagnostics of
     :data:`SERIES` interpolated onto a common ``time`` axis from 0 to the shortest run's end;
-    the final φ of every case (float32) and the mid-plane slices. All cases share one grid."""
+    the final φ of every case (float32) and the mid-plane slices. All cases share one grid.
+
+    With ``reference`` (the table of :func:`vesiflow.reference.tabulate_branches`, or its path)
+    it adds ``energy_reference``, the axisymmetric branch energy (:data:`REFERENCE_BRANCH`) at
+    each case's final τ (NaN outside the branch), and ``energy_excess`` = e_final / e_ref − 1."""
     items = []
     for path in summaries:
         with xr.open_dataset(path) as ds:
@@ -124,11 +132,30 @@ def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101) -> xr.Dat
         tau_target=("case", np.array([float(d.attrs["tau_target"]) for d in items]),
                     {"long_name": "target reduced volume of the initial shape (eq 28)", "units": "1"}),
     )
+    if reference is not None:
+        from vesiflow.reference import branch_energy
+
+        table = reference if isinstance(reference, xr.Dataset) else xr.load_dataset(reference)
+        e_ref = np.array([float(branch_energy(REFERENCE_BRANCH[f], t, table=table))
+                          if table.tau.min() <= t <= table.tau.max() else np.nan
+                          for f, t in zip(out.family.values, out.tau_final.values)])
+        out["energy_reference"] = ("case", e_ref, {
+            "long_name": "reduced bending energy of the axisymmetric minimiser (SBL 1991 branch of the family) "
+                         "at the final reduced volume", "units": "1"})
+        out["energy_excess"] = ("case", out.energy_final.values / e_ref - 1.0, {
+            "long_name": "relative excess of the relaxed energy over the axisymmetric branch", "units": "1"})
+        out["branch_energy"] = (("branch", "tau_reference"), table.energy.values, {
+            "long_name": "reduced bending energy of the axisymmetric branches (Seifert, Berndl & Lipowsky 1991)",
+            "units": "1"})
+        out = out.assign_coords(
+            branch=("branch", [str(b) for b in table.branch.values], {"long_name": "axisymmetric branch", "units": "1"}),
+            tau_reference=("tau_reference", table.tau.values, {"long_name": "reduced volume of the branch table",
+                                                               "units": "1"}))
     out.attrs.update(provenance({"cases": [str(p) for p in summaries],
                                  "params": items[0].attrs.get("config", "")}))
     out.attrs["title"] = "vesiflow sweep"
     return out
 
 
-def write_sweep(summaries: Sequence[str | Path], path) -> None:
-    write_netcdf(sweep_dataset(summaries), path)
+def write_sweep(summaries: Sequence[str | Path], path, reference=None) -> None:
+    write_netcdf(sweep_dataset(summaries, reference=reference), path)

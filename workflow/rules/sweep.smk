@@ -1,9 +1,29 @@
 # The sweep dataset and its figures.
 
 
+rule reference_branches:
+    output:
+        "results/reference.nc",
+    params:
+        c0=config.get("model", {}).get("c0", 0.0),
+    log:
+        "results/logs/reference_branches.log",
+    benchmark:
+        "results/benchmarks/reference_branches.tsv"
+    conda:
+        "../envs/vesiflow.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    script:
+        "../scripts/reference_branches.py"
+
+
 rule sweep:
     input:
-        summary_files(),
+        summaries=summary_files(),
+        reference="results/reference.nc",
     output:
         "results/sweep.nc",
     log:
