@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vesiflow import forces, fluid, integrals
+from vesiflow import fluid, integrals
 
 __all__ = ["VARIABLES", "measure"]
 
@@ -20,7 +20,9 @@ VARIABLES = {
     "bending_energy": ("regularised bending energy E_c = integral of A(H) delta dx (section 3.1)", "1"),
     "elastic_energy": ("regularised stretching energy E_e (section 3.1)", "1"),
     "kinetic_energy": ("kinetic energy (Re/2) integral of |u|^2 dx", "1"),
-    "total_energy": ("E_c/Wc + E_e/We + kinetic energy (never increases without driving)", "1"),
+    "area_constraint_energy": ("global area-constraint energy (kappa/2) S0 (S/S0 - 1)^2, S = integral of delta", "1"),
+    "total_energy": ("E_c/Wc + E_e/We + area-constraint energy + kinetic energy (never increases "
+                     "without driving)", "1"),
     "area": ("membrane area (bias-corrected regularised integral)", "1"),
     "volume": ("enclosed volume (bias-corrected regularised integral)", "1"),
     "reduced_volume": ("reduced volume tau = V / (4 pi/3 (S/4 pi)^1.5) (eq 28)", "1"),
@@ -39,24 +41,47 @@ def _kinetic_energy(u, grid, Re: float) -> float:
     return float(0.5 * Re * sum(np.sum(c * c) for c in u) * grid.cell_volume)
 
 
+def area_and_volume(bg, params) -> tuple[float, float]:
+    """Bias-corrected S and V (:func:`vesiflow.integrals.area_and_volume`) evaluated on the band
+    box of the :class:`~vesiflow.stepping.BandGeometry` ``bg``: outside the box 1 − H_ε is
+    exactly 1 (φ < 0) or 0, so V adds the count of the inside cells there. Equal to the
+    full-grid evaluation up to round-off (the stencils reach 2 cells, the box margin is 4)."""
+    grid = bg.grid
+    eps = params.eps_cells * grid.dx
+    s, v = integrals.area_and_volume(bg.geometry.phi, bg.box_grid, eps=eps, form=params.delta_form)
+    if bg.box_grid is not grid:
+        outside = int(np.count_nonzero(bg.phi < 0)) - int(np.count_nonzero(bg.geometry.phi < 0))
+        v += outside * grid.cell_volume
+    return s, v
+
+
 def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
     """One diagnostics row for ``state`` (see :data:`VARIABLES`); ``reference`` holds the t = 0
-    area and volume for the drifts (taken from this row when None)."""
+    area and volume for the drifts (taken from this row when None).
+
+    The geometry is the stepper's (:meth:`~vesiflow.stepping.Stepper.geometry`, on the band
+    box and shared with the next step)."""
     grid, params = stepper.grid, stepper.params
-    geo = forces.MembraneGeometry(state.phi, grid, eps=params.eps_cells * grid.dx, delta=params.delta_form)
-    e_bend = forces.bending_energy(None, grid, params.alpha, params.c0, geometry=geo)
-    e_el = forces.elastic_energy(None, grid, params.lam, r0=state.r0, geometry=geo) if params.lam > 0 else 0.0
-    s, v = integrals.area_and_volume(state.phi, grid, eps=geo.eps, form=params.delta_form)
+    bg = stepper.geometry(state)
+    geo = bg.geometry
+    en = bg.energies()
+    s, v = area_and_volume(bg, params)
     ref = reference or {"area": s, "volume": v}
     ke = _kinetic_energy(state.u, grid, params.Re)
+    e_area = 0.0
+    if params.area_constraint > 0 and stepper.reference_area:
+        s0 = stepper.reference_area
+        e_area = 0.5 * params.area_constraint * s0 * (bg.area_estimate() / s0 - 1.0) ** 2
     band = geo.delta_field > 0
-    stretch = geo.norm / (state.r0 if state.r0 is not None else 1.0)
+    stretch = geo.norm / (bg.r0 if bg.r0 is not None else 1.0)
     return {
-        "energy": float(np.sum(geo.H ** 2 * geo.delta_field) * grid.cell_volume / (16 * np.pi)),
-        "bending_energy": e_bend,
-        "elastic_energy": e_el,
+        "energy": en["willmore"] / (16 * np.pi),
+        "bending_energy": en["bending"],
+        "elastic_energy": en["elastic"],
         "kinetic_energy": ke,
-        "total_energy": e_bend / params.Wc + (e_el / params.We if params.lam > 0 else 0.0) + ke,
+        "area_constraint_energy": e_area,
+        "total_energy": en["bending"] / params.Wc + (en["elastic"] / params.We if params.lam > 0 else 0.0)
+        + e_area + ke,
         "area": s,
         "volume": v,
         "reduced_volume": integrals.tau_from_area_volume(s, v),

@@ -9,7 +9,9 @@ Stopping: at ``t_end``, after ``max_steps``, or, when ``equilibrium_tol`` is set
 relative rate of change of the total energy over the last diagnostics interval,
 ``|ΔE| / (E Δt)``, falls below it. A non-finite field or a velocity above
 ``BLOWUP_VELOCITY`` stops the run with :class:`SimulationError` naming the step, the time
-and the offending diagnostic.
+and the offending diagnostic; so does a floating-point overflow or invalid operation inside a
+step (the step runs under ``np.errstate(over/invalid/divide="raise")``, whatever the caller's
+settings; underflow is left to the caller's setting).
 """
 
 from __future__ import annotations
@@ -218,13 +220,27 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
             break
         dt = params.dt if params.dt is not None else stepper.stable_dt(state)
         dt = min(dt, params.t_end - state.t)
-        state = stepper.step(state, dt)
+        try:
+            with np.errstate(over="raise", invalid="raise", divide="raise"):
+                new = stepper.step(state, dt)
+        except (FloatingPointError, ValueError) as err:
+            if isinstance(err, ValueError) and "finite" not in str(err):
+                raise
+            raise SimulationError(f"blow-up at step {state.step + 1}, t = {state.t + dt:.6g}: the step failed "
+                                  f"({type(err).__name__}: {err}); last max |u| = "
+                                  f"{max(float(np.abs(c).max()) for c in state.u):.3g}, dt = {dt:.3g}") from err
+        state = new
         speed = max(float(np.abs(c).max()) for c in state.u)
         if not math.isfinite(speed) or speed > BLOWUP_VELOCITY:
             raise SimulationError(f"blow-up at step {state.step}, t = {state.t:.6g}: max |u| = {speed:.3g} "
                                   f"(bound {BLOWUP_VELOCITY:g}); dt = {dt:.3g}")
-        for w in watchers:
-            w.observe(stepper, state, dt)
+        try:
+            with np.errstate(over="raise", invalid="raise", divide="raise"):
+                for w in watchers:
+                    w.observe(stepper, state, dt)
+        except FloatingPointError as err:
+            raise SimulationError(f"non-finite diagnostics at step {state.step}, t = {state.t:.6g} "
+                                  f"({err}); max |u| = {speed:.3g}, dt = {dt:.3g}") from err
         if (params.equilibrium_tol is not None and state.step % params.diagnostics_every == 0
                 and diag.relative_energy_rate() < params.equilibrium_tol):
             reason = "equilibrium"

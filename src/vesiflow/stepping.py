@@ -14,31 +14,63 @@ Time-step limits (explicit membrane forces)
 -------------------------------------------
 ``dt = dt_safety · min(dt_bending, dt_stretching, dt_cfl)`` with
 
-* bending:     ``dt_bending    = C_BENDING · Δx³ · Wc / α``
-* stretching:  ``dt_stretching = C_STRETCHING · Δx · We / λ``
+* bending:     ``dt_bending    = C_BENDING · Δx³ · Wc / α``,     ``C_BENDING = 0.5``
+* stretching:  ``dt_stretching = C_STRETCHING · Δx · We / λ``,   ``C_STRETCHING = 30``
 * advection:   ``dt_cfl = cfl · Δx / max|u|`` (WENO5 + Euler).
 
-The viscosity is 1, so the membrane limits do not depend on Re. The constants are the
-largest stable values measured on this scheme (``bench/dt_limits.py``; see its table) rounded
-down; a configured ``dt`` above ``dt_safety·min(dt_bending, dt_stretching)`` is refused.
+The viscosity is 1; a configured ``dt`` above ``dt_safety·min(dt_bending, dt_stretching)`` is
+refused with a message that gives the limit.
+
+Calibration (``bench/dt_limits.py``): bisection on a fixed dt for the largest dt at which 200
+steps from a relaxing prolate (τ = 0.9, R0 = 0.2, u = 0, Re = 0.01) stay finite, keep max|u|
+bounded and never increase the total energy (relative 1e-6 between samples 10 steps apart);
+bracket 2 %. Bending regime λ = 0, Wc = 0.3; stretching regime We = 1e-4, λ = 1 with a weak
+bending drive Wc = 1e3; the paper's parameters for the record (C in units of Δx³Wc/α)::
+
+    N     bending C_b    stretching C_s    paper (dt_max)
+    16    0.613          41.0              4.39e-5   (C_b 0.59)
+    24    0.626          38.4              1.33e-5   (C_b 0.61)
+    32    0.640          36.8              5.73e-6   (C_b 0.63)
+    48    0.668          35.2              1.81e-6   (C_b 0.67)
+    24, 800 steps: C_b 0.600, C_s 36.8 (a longer horizon lowers them by 4 %)
+
+C_b is flat in N (the Δx³ law holds); C_s falls slowly (≈ Δx^-0.14 on top of Δx; extrapolated
+≈ 34 at 64³, 31 at 128³). The constants are rounded down below the 800-step values. At
+Re = 0.001, N = 16 the bending C_b is 0.53 (against 0.61 at Re = 0.01): the limits are nearly,
+not exactly, Re-independent at the paper's Re. The paper's parameters are bending-limited at
+every N measured (their dt_max is within 3 % of the bending-only one), so at 64³ the step is
+``0.5 · 0.5 · Δx³ · 0.3 ≈ 2.9e-7`` — the prototype's 2e-6 quoted in issue 4 (C_b = 2.2) was not
+reproduced on this scheme: here it is unstable at every N ≥ 16.
 """
 
 from __future__ import annotations
 
 import math
+import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from vesiflow import forces, fluid, integrals, transport
+from vesiflow import _stencils, fluid, forces, integrals, transport
 from vesiflow.grid import Grid
 from vesiflow.params import Params
 
-__all__ = ["C_BENDING", "C_STRETCHING", "State", "Stepper", "membrane_force", "time_step_limits"]
+__all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
+           "membrane_force", "time_step_limits"]
 
 #: Measured explicit stability constants (see the module docstring and bench/dt_limits.py).
-C_BENDING = 2.0
-C_STRETCHING = 10.0
+C_BENDING = 0.5
+C_STRETCHING = 30.0
+
+#: Cells between the band's bounding box and the edge of the box on which the forces are
+#: evaluated (see :func:`band_box`): the eq-27 bending force at a band cell reads φ up to 4
+#: cells away (Hessian of A'(H), H from the Hessian of φ).
+BOX_MARGIN = 4
+#: Cells next to an interior box edge whose values differ from the full-grid evaluation (the
+#: one-sided edge stencils reach this far into the variational elastic force); they are not
+#: scattered back. BOX_MARGIN − EDGE_CELLS = 1 cell around the band is scattered, the support of
+#: the variational elastic force (Dᵀ spreads the band by one cell).
+EDGE_CELLS = 3
 
 
 @dataclass
@@ -59,52 +91,183 @@ class State:
 def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0) -> dict:
     """The explicit limits ``{"bending", "stretching", "cfl"}`` (before ``dt_safety``)."""
     h = grid.dx
-    out = {
+    return {
         "bending": C_BENDING * h ** 3 * params.Wc / params.alpha,
         "stretching": C_STRETCHING * h * params.We / params.lam if params.lam > 0 else math.inf,
         "cfl": params.cfl * h / max_speed if max_speed > 0 else math.inf,
     }
-    return out
+
+
+# =====================================================================================
+# the band box
+# =====================================================================================
+def band_mask(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renormalised") -> np.ndarray:
+    """Cells where δ_ε can be non-zero: |φ| ≤ ε|∇φ| (renormalised, |∇φ| by the same centred
+    stencil as the forces) or |φ| ≤ ε (eq21)."""
+    if delta_form == "eq21":
+        return np.abs(phi) <= eps
+    g = _stencils.gradient(phi, grid.spacing)
+    norm = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
+    return np.abs(phi) <= eps * np.maximum(norm, 1e-12)
+
+
+def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renormalised",
+             margin: int = BOX_MARGIN) -> tuple | None:
+    """``(lo, hi)`` index bounds (per axis, hi exclusive) of the band's bounding box grown by
+    ``margin`` cells, clipped to the grid and at least :data:`vesiflow.grid.MIN_CELLS` wide;
+    None when the band is empty."""
+    mask = band_mask(phi, grid, eps, delta_form)
+    lo, hi = [], []
+    for a in range(3):
+        other = tuple(b for b in range(3) if b != a)
+        idx = np.flatnonzero(mask.any(axis=other))
+        if idx.size == 0:
+            return None
+        n = grid.shape[a]
+        i0, i1 = max(int(idx[0]) - margin, 0), min(int(idx[-1]) + 1 + margin, n)
+        while i1 - i0 < 8 and (i0 > 0 or i1 < n):       # Grid.MIN_CELLS
+            i0, i1 = max(i0 - 1, 0), min(i1 + 1, n)
+        lo.append(i0)
+        hi.append(i1)
+    return tuple(lo), tuple(hi)
+
+
+class BandGeometry:
+    """:class:`~vesiflow.forces.MembraneGeometry` evaluated on the box around the membrane band
+    (:func:`band_box`) instead of the whole grid, with the results scattered back.
+
+    Why it is exact: every field the forces and energies use at a cell reads φ at most
+    ``BOX_MARGIN`` = 4 cells away (bending: H at distance 2 through the Hessian of φ, then the
+    Hessian of A'(H); variational elastic: |∇φ| at distance 1, then Dᵀ). Inside the box and
+    at least ``EDGE_CELLS`` = 3 cells from an interior box edge the stencils are the full
+    grid's ones (at a box edge that lies on a wall they are the same one-sided wall stencils),
+    and the forces vanish outside one cell around the band, which lies in that region. So the
+    scattered force equals the full-grid one up to the round-off of the box grid's spacing
+    (tests/test_stepping.py checks it). ``box=False`` evaluates on the full grid.
+
+    Attributes: ``geometry`` (the MembraneGeometry on the box), ``grid`` (the full grid),
+    ``slices`` (the box in the full grid), ``r0`` (the box's reference stretch or None).
+    """
+
+    def __init__(self, phi: np.ndarray, grid: Grid, params: Params, r0=None, box: bool = True):
+        self.grid, self.params = grid, params
+        self.phi = phi
+        eps = params.eps_cells * grid.dx
+        bounds = band_box(phi, grid, eps, params.delta_form) if box else None
+        if bounds is None or bounds == ((0, 0, 0), grid.shape):
+            self.slices = (slice(None),) * 3
+            self.inner = (slice(None),) * 3
+            self.box_grid = grid
+            sub_phi = phi
+            self.r0 = r0
+        else:
+            lo, hi = bounds
+            h = grid.spacing
+            self.slices = tuple(slice(a, b) for a, b in zip(lo, hi))
+            self.box_grid = Grid(tuple(b - a for a, b in zip(lo, hi)),
+                                 lower=tuple(grid.lower[k] + lo[k] * h[k] for k in range(3)),
+                                 upper=tuple(grid.lower[k] + hi[k] * h[k] for k in range(3)))
+            # scatter only what is exact: drop EDGE_CELLS next to every box edge inside the grid
+            self.inner = tuple(slice(EDGE_CELLS if lo[k] > 0 else 0,
+                                     (hi[k] - lo[k]) - (EDGE_CELLS if hi[k] < grid.shape[k] else 0))
+                               for k in range(3))
+            sub_phi = np.ascontiguousarray(phi[self.slices])
+            self.r0 = None if r0 is None else np.ascontiguousarray(r0[self.slices])
+        self.geometry = forces.MembraneGeometry(sub_phi, self.box_grid, eps=eps, delta=params.delta_form)
+
+    @property
+    def box_shape(self) -> tuple:
+        return self.box_grid.shape
+
+    def integrate(self, f: np.ndarray) -> float:
+        """∫ f dx over the box (f on the box; equal to the full-grid sum when f vanishes outside)."""
+        return float(np.sum(f) * self.grid.cell_volume)
+
+    def area_estimate(self) -> float:
+        """S = ∫ δ_ε dx (uncorrected), the area of the area constraint."""
+        return self.integrate(self.geometry.delta_field)
+
+    def box_force(self, reference_area: float | None = None) -> np.ndarray:
+        """``F_c/Wc + F_e/We`` (+ the area constraint) on the box, ``(3, *box_shape)``."""
+        p, geo, bg = self.params, self.geometry, self.box_grid
+        total = forces.bending_force(None, bg, p.alpha, p.c0, geometry=geo)
+        total /= p.Wc
+        if p.lam > 0:
+            total += forces.elastic_force(None, bg, p.lam, form=p.elastic_form, r0=self.r0,
+                                          geometry=geo) / p.We
+        if p.area_constraint > 0:
+            if reference_area is None:
+                raise ValueError("area_constraint needs the reference area S0")
+            s = self.area_estimate()
+            total -= (p.area_constraint * (s / reference_area - 1.0)) * (geo.H * geo.delta_field) * geo.n
+        return total
+
+    def scatter(self, box_field: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The full-grid field that is ``box_field`` on the exact part of the box and 0 elsewhere."""
+        lead = box_field.shape[:-3]
+        if out is None:
+            out = np.zeros(lead + self.grid.shape)
+        else:
+            out[...] = 0.0
+        if self.slices == (slice(None),) * 3:
+            out[...] = box_field
+            return out
+        full_inner = tuple(slice(s.start + i.start, s.start + i.stop) for s, i in zip(self.slices, self.inner))
+        out[(Ellipsis,) + full_inner] = box_field[(Ellipsis,) + self.inner]
+        return out
+
+    def energies(self) -> dict:
+        """Regularised bending and elastic energies and ∫H²δ on the box (the band lies inside)."""
+        p, geo, bg = self.params, self.geometry, self.box_grid
+        e_b = forces.bending_energy(None, bg, p.alpha, p.c0, geometry=geo)
+        e_e = forces.elastic_energy(None, bg, p.lam, r0=self.r0, geometry=geo) if p.lam > 0 else 0.0
+        return {"bending": e_b, "elastic": e_e,
+                "willmore": self.integrate(geo.H ** 2 * geo.delta_field)}
 
 
 def membrane_force(phi: np.ndarray, grid: Grid, params: Params, r0=None,
-                   reference_area: float | None = None) -> tuple[np.ndarray, forces.MembraneGeometry]:
-    """``F = F_c/Wc + F_e/We`` (+ area constraint), shape ``(3, *grid.shape)``, and the geometry used.
+                   reference_area: float | None = None, *, box: bool = True) -> tuple[np.ndarray, BandGeometry]:
+    """``F = F_c/Wc + F_e/We`` (+ area constraint), shape ``(3, *grid.shape)``, and the
+    :class:`BandGeometry` used (its ``.geometry`` is the MembraneGeometry of the box).
+
+    ``box=True`` (default) evaluates the geometry and forces on the box around the band only
+    (identical to the full-grid evaluation up to round-off, :class:`BandGeometry`);
+    ``box=False`` on the whole grid.
 
     Area constraint (``params.area_constraint = κ > 0``, needs ``reference_area`` S0): the
     global energy ``(κ/2) S0 (S/S0 − 1)²`` with S = ∫δ_ε, whose force is the uniform tension
     ``−κ (S/S0 − 1) H n δ_ε`` (shape derivative of the area, ∫H u·n ds).
     """
-    geo = forces.MembraneGeometry(phi, grid, eps=params.eps_cells * grid.dx, delta=params.delta_form)
-    total = forces.bending_force(None, grid, params.alpha, params.c0, geometry=geo) / params.Wc
-    if params.lam > 0:
-        total += forces.elastic_force(None, grid, params.lam, form=params.elastic_form, r0=r0,
-                                      geometry=geo) / params.We
-    if params.area_constraint > 0:
-        if reference_area is None:
-            raise ValueError("area_constraint needs the reference area S0")
-        s = float(geo.delta_field.sum() * grid.cell_volume)
-        total -= (params.area_constraint * (s / reference_area - 1.0)) * (geo.H * geo.delta_field) * geo.n
-    return total, geo
+    bg = BandGeometry(phi, grid, params, r0, box=box)
+    return bg.scatter(bg.box_force(reference_area)), bg
 
 
 class Stepper:
     """Advances a :class:`State` by the explicit scheme of the module docstring.
 
-    Holds the :class:`~vesiflow.fluid.FluidSolver` (FFTW plans made once here).
+    Holds the :class:`~vesiflow.fluid.FluidSolver` (FFTW plans made once here). ``box``:
+    evaluate the membrane forces on the band box (default, see :class:`BandGeometry`).
+    ``timings``: a dict to which :meth:`step` adds the seconds spent in ``"forces"`` (geometry
+    + forces), ``"fluid"`` and ``"transport"`` (φ and r0).
     """
 
-    def __init__(self, grid: Grid, params: Params, threads: int | None = None, reference_area: float | None = None):
+    def __init__(self, grid: Grid, params: Params, threads: int | None = None,
+                 reference_area: float | None = None, box: bool = True, timings: dict | None = None):
         self.grid = grid
         self.params = params
         self.fluid = fluid.FluidSolver(grid, params.Re, boundary=params.boundary, threads=threads)
         self.periodic = params.boundary == "periodic"
         self.reference_area = reference_area
-        self.last_geometry: forces.MembraneGeometry | None = None
+        self.box = box
+        self.timings = timings
+        self.last_geometry: BandGeometry | None = None
         self.last_force: np.ndarray | None = None
+        self._cache: tuple | None = None
 
     def initial_state(self, phi: np.ndarray) -> State:
         phi = np.ascontiguousarray(phi, dtype=np.float64)
+        if not np.all(np.isfinite(phi)):
+            raise ValueError("phi0 has non-finite values")
         r0 = None
         if self.params.elastic_form == "variational":
             r0 = forces.MembraneGeometry(phi, self.grid).norm.copy()
@@ -112,29 +275,55 @@ class Stepper:
             self.reference_area = integrals.area(phi, self.grid, corrected=False)
         return State(phi=phi, u=self.fluid.zeros_velocity(), p=np.zeros(self.grid.shape), r0=r0)
 
+    def geometry(self, state: State) -> BandGeometry:
+        """The :class:`BandGeometry` of ``state.phi`` (cached: the diagnostics and the next step
+        share it)."""
+        c = self._cache
+        if c is not None and c[0] is state.phi and c[1] is state.r0:
+            return c[2]
+        geo = BandGeometry(state.phi, self.grid, self.params, state.r0, box=self.box)
+        self._cache = (state.phi, state.r0, geo)
+        return geo
+
     def stable_dt(self, state: State) -> float:
         """``dt_safety · min`` of the limits (:func:`time_step_limits`) at the current velocity."""
         speed = float(max(np.abs(c).max() for c in state.u))
         return self.params.dt_safety * min(time_step_limits(self.grid, self.params, speed).values())
 
+    def dt_bound(self) -> float:
+        """``dt_safety · min(dt_bending, dt_stretching)``: the largest fixed dt accepted."""
+        lim = time_step_limits(self.grid, self.params)
+        return self.params.dt_safety * min(lim["bending"], lim["stretching"])
+
     def check_dt(self, dt: float) -> None:
         """Refuse a fixed ``dt`` above the membrane stability limit, naming the limit."""
         lim = time_step_limits(self.grid, self.params)
-        bound = self.params.dt_safety * min(lim["bending"], lim["stretching"])
+        bound = self.dt_bound()
         if dt > bound:
             raise ValueError(
                 f"dt = {dt:.3e} exceeds the explicit stability limit {bound:.3e} "
                 f"(dt_safety {self.params.dt_safety} x min(bending {lim['bending']:.3e}, "
                 f"stretching {lim['stretching']:.3e})) for N = {self.grid.shape}")
 
+    def _lap(self, name: str, t0: float) -> float:
+        t1 = _time.perf_counter()
+        if self.timings is not None:
+            self.timings[name] = self.timings.get(name, 0.0) + (t1 - t0)
+        return t1
+
     def step(self, state: State, dt: float) -> State:
         """One step of size ``dt``; returns the new state (the old arrays are not modified)."""
-        force, geo = membrane_force(state.phi, self.grid, self.params, state.r0, self.reference_area)
+        t0 = _time.perf_counter()
+        geo = self.geometry(state)
+        force = geo.scatter(geo.box_force(self.reference_area))
         self.last_geometry, self.last_force = geo, force
+        t0 = self._lap("forces", t0)
         u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        t0 = self._lap("fluid", t0)
         v = fluid.faces_to_centers(u)
         phi = transport.advect(state.phi, v, self.grid, dt, self.params.transport_scheme, periodic=self.periodic)
         r0 = None
         if state.r0 is not None:
             r0 = transport.advect(state.r0, v, self.grid, dt, self.params.transport_scheme, periodic=self.periodic)
+        self._lap("transport", t0)
         return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=state.extras)
