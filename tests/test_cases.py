@@ -58,3 +58,18 @@ def test_shapes_table_over_cases(tmp_path):
         with xr.open_dataset(p) as ds:
             row = table.sel(case=ds.attrs["case"])
             assert float(row.energy) == float(ds.energy)
+
+
+def test_explicit_paper_cases_from_config():
+    config = {"grid": {"n": 32}, "sweep": {"oblate": []},
+              "cases": {"paper-ellipsoid": {"shape": "ellipsoid", "a": 0.35, "b": 0.35, "c": 0.1},
+                        "paper-dumbbell": {"shape": "dumbbell", "alpha": 0.22, "w": 0.13, "r": 0.18}}}
+    cases = cases_from_config(config)
+    assert [c.id for c in cases] == ["paper-ellipsoid-n32", "paper-dumbbell-n32"]
+    ell, dumb = cases
+    assert ell.tau == pytest.approx(0.643527, abs=5e-7) and dumb.tau == pytest.approx(0.765277, abs=5e-7)
+    assert CaseSpec.from_dict(ell.to_dict()) == ell
+    phi, info = ell.build(ell.grid())
+    np.testing.assert_array_equal(phi, shapes.ellipsoid(ell.grid(), 0.35, 0.35, 0.1))
+    with pytest.raises(ValueError, match="needs exactly the parameters"):
+        CaseSpec.explicit("x", "ellipsoid", 32, a=0.3, b=0.3)

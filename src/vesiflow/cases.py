@@ -23,45 +23,81 @@ log = logging.getLogger(__name__)
 
 #: Shape families a sweep can use (see :func:`vesiflow.shapes.family`).
 FAMILIES = ("oblate", "prolate", "dumbbell")
+#: Shapes with explicit parameters a config may name under ``cases:``.
+EXPLICIT_SHAPES = {"ellipsoid": ("a", "b", "c"), "dumbbell": ("alpha", "w", "r")}
 
 
 @dataclass(frozen=True)
 class CaseSpec:
-    """One case of the sweep: shape ``family`` at target reduced volume ``tau`` on an ``n``³ grid."""
+    """One case: shape ``family`` at target reduced volume ``tau`` on an ``n``³ grid, or — when
+    ``name`` and ``shape_params`` are given — an explicit shape (``family`` is then its kind,
+    ``ellipsoid`` or ``dumbbell``, and ``tau`` its exact reduced volume)."""
 
     family: str
     tau: float
     n: int
     equivalent_radius: float = shapes.DEFAULT_R0
+    name: str | None = None
+    shape_params: tuple = ()
 
     def __post_init__(self):
-        if self.family not in FAMILIES:
+        if self.name is None and self.family not in FAMILIES:
             raise ValueError(f"family must be one of {FAMILIES}, got {self.family!r}")
+        if self.name is not None and self.family not in EXPLICIT_SHAPES:
+            raise ValueError(f"explicit case {self.name!r}: shape must be one of {sorted(EXPLICIT_SHAPES)}, "
+                             f"got {self.family!r}")
         object.__setattr__(self, "tau", float(self.tau))
         object.__setattr__(self, "n", int(self.n))
         object.__setattr__(self, "equivalent_radius", float(self.equivalent_radius))
+        object.__setattr__(self, "shape_params", tuple((str(k), float(v)) for k, v in self.shape_params))
+
+    @classmethod
+    def explicit(cls, name: str, shape: str, n: int, **params) -> "CaseSpec":
+        """An explicit shape, e.g. ``CaseSpec.explicit("paper-ellipsoid", "ellipsoid", 64, a=.35, b=.35, c=.1)``."""
+        expected = EXPLICIT_SHAPES.get(shape)
+        if expected is None or set(params) != set(expected):
+            raise ValueError(f"explicit case {name!r}: shape {shape!r} needs exactly the parameters "
+                             f"{list(expected or ())} (shapes: {sorted(EXPLICIT_SHAPES)}), got {sorted(params)}")
+        info = shapes.geometry(shape, **params)
+        return cls(shape, info.tau, n, info.R0, name=name, shape_params=tuple(sorted(params.items())))
 
     @property
     def id(self) -> str:
-        """Stable, readable case id, e.g. ``oblate-tau0.650-n32``."""
+        """Stable, readable case id, e.g. ``oblate-tau0.650-n32`` or ``paper-ellipsoid-n64``."""
+        if self.name is not None:
+            return f"{self.name}-n{self.n}"
         return f"{self.family}-tau{self.tau:.3f}-n{self.n}"
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["shape_params"] = dict(self.shape_params)
+        return d
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "CaseSpec":
-        return cls(**{k: d[k] for k in ("family", "tau", "n", "equivalent_radius") if k in d})
+        kw = {k: d[k] for k in ("family", "tau", "n", "equivalent_radius", "name") if k in d}
+        kw["shape_params"] = tuple(dict(d.get("shape_params", {})).items())
+        return cls(**kw)
+
+    def build(self, grid: Grid):
+        """``(phi, info)`` of this case on ``grid``."""
+        if self.name is not None:
+            return getattr(shapes, self.family)(grid, **dict(self.shape_params), info=True)
+        return shapes.family(self.family, grid, self.tau, R0=self.equivalent_radius, info=True)
 
     def grid(self) -> Grid:
         return Grid(self.n)
 
 
 def cases_from_config(config: Mapping) -> list[CaseSpec]:
-    """The sweep's cases: each family with each of its target τ values, on the configured grid."""
+    """The cases: each ``sweep`` family with each of its target τ values, then the explicit
+    shapes of ``cases``, all on the configured grid."""
     n = config["grid"]["n"]
     radius = config.get("shape", {}).get("equivalent_radius", shapes.DEFAULT_R0)
-    cases = [CaseSpec(f, t, n, radius) for f, taus in config["sweep"].items() for t in taus]
+    cases = [CaseSpec(f, t, n, radius) for f, taus in config.get("sweep", {}).items() for t in taus]
+    for name, spec in config.get("cases", {}).items():
+        spec = dict(spec)
+        cases.append(CaseSpec.explicit(name, spec.pop("shape"), n, **spec))
     ids = [c.id for c in cases]
     if len(set(ids)) != len(ids):
         raise ValueError(f"sweep.tau values collide at 3 decimals: {sorted(ids)}")
@@ -77,7 +113,7 @@ def initial_shape_dataset(spec: CaseSpec) -> xr.Dataset:
     parameters, the grid and provenance.
     """
     grid = spec.grid()
-    phi, info = shapes.family(spec.family, grid, spec.tau, R0=spec.equivalent_radius, info=True)
+    phi, info = spec.build(grid)
     ds = grid_dataset(grid)
     ds["phi"] = level_set_variable(phi)
     scalars = {

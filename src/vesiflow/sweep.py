@@ -97,7 +97,8 @@ def write_case_summary(run_path, path) -> None:
 
 
 #: the axisymmetric branch each family is compared with (the prolate branch continues to dumbbells)
-REFERENCE_BRANCH = {"oblate": "oblate", "prolate": "prolate", "dumbbell": "prolate"}
+#: (explicit shapes: the paper's ellipsoid a = b > c is oblate)
+REFERENCE_BRANCH = {"oblate": "oblate", "prolate": "prolate", "dumbbell": "prolate", "ellipsoid": "oblate"}
 
 
 def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference=None) -> xr.Dataset:

@@ -17,16 +17,27 @@ properties:
     description: target reduced volumes (eq 28) of each shape family; the cases are every (family, tau) pair
     type: object
     additionalProperties: false
-    minProperties: 1
     patternProperties:
       "^(oblate|prolate|dumbbell)$":
         type: array
-        minItems: 1
+        minItems: 0
         uniqueItems: true
         items:
           type: number
           exclusiveMinimum: 0.0
           maximum: 1.0
+  cases:
+    description: explicit shapes (e.g. the paper's), by case name; run in addition to the sweep
+    type: object
+    additionalProperties:
+      type: object
+      required: [shape]
+      properties:
+        shape:
+          enum: [ellipsoid, dumbbell]
+      additionalProperties:
+        type: number
+        exclusiveMinimum: 0.0
   shape:
     type: object
     additionalProperties: false
@@ -128,4 +139,7 @@ properties:
         description: stop when |dE/dt|/E falls below this
         type: number
         exclusiveMinimum: 0.0
-required: [grid, sweep]
+required: [grid]
+anyOf:
+  - required: [sweep]
+  - required: [cases]

@@ -1,0 +1,22 @@
+# The paper's two cases (section 3.2) at 64^3 with its parameters: the ellipsoid
+# a = b = 0.35, c = 0.1 (exact tau = 0.643527, quoted 0.6) and the dumbbell alpha = 0.22,
+# w = 0.13, r = 0.18 (exact tau = 0.765277, quoted 0.77).
+#   snakemake -j2 --configfile config/paper.yaml --directory paper    (outputs under paper/results/)
+# With explicit membrane forces the stable step at 64^3 is ~2e-6: t_end = 0.02 here is ~1e4
+# steps per case; the paper's t = 4.5 would take ~2e6 steps (days on two cores).
+grid:
+  n: 64
+sweep:            # empty lists replace the default config's families (it is always read first)
+  oblate: []
+  prolate: []
+cases:
+  paper-ellipsoid: {shape: ellipsoid, a: 0.35, b: 0.35, c: 0.1}
+  paper-dumbbell: {shape: dumbbell, alpha: 0.22, w: 0.13, r: 0.18}
+model:
+  Re: 0.01
+  We: 1.0e-4
+  Wc: 0.3
+run:
+  t_end: 0.02
+  diagnostics_every: 50
+  output_interval: 0.005
