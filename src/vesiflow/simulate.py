@@ -81,11 +81,12 @@ class DiagnosticsRecorder(Observer):
         self._record(stepper, state, 0.0)
 
     def observe(self, stepper, state, dt):
+        self._last_dt = dt
         if state.step % self.every == 0:
             self._record(stepper, state, dt)
 
     def finish(self, stepper, state):
-        self._record(stepper, state, self.rows[-1]["dt"] if self.rows else 0.0)
+        self._record(stepper, state, getattr(self, "_last_dt", 0.0))
 
     def relative_energy_rate(self) -> float:
         """|ΔE_total| / (E_total Δt) over the last recorded interval (inf before two records)."""

@@ -1,0 +1,92 @@
+"""The run loop: dataset layout, stopping rules, refusal of a too-large dt, blow-up reports
+(tiny grids; the long runs are marked slow)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import vesiflow.stepping as stepping
+from vesiflow import diagnostics, shapes
+from vesiflow.grid import Grid
+from vesiflow.params import Params
+from vesiflow.simulate import SimulationError, simulate
+
+
+def _prolate(n, tau=0.9, R0=0.2):
+    return shapes.prolate(Grid(n), tau, R0=R0)
+
+
+def test_dataset_layout_and_max_steps():
+    grid = Grid(16)
+    dt = stepping.Stepper(grid, Params()).dt_bound()
+    ds = simulate(_prolate(16), grid, {"t_end": 1.0, "max_steps": 12, "diagnostics_every": 5,
+                                       "output_interval": 4.5 * dt}, threads=1)
+    assert ds.attrs["stop_reason"] == "max_steps"
+    for name in diagnostics.VARIABLES:
+        assert ds[name].dims == ("time",) and ds[name].attrs["long_name"]
+    # recorded at step 0, every 5 steps and at the end
+    np.testing.assert_array_equal(ds.step.values, [0, 5, 10, 12])
+    np.testing.assert_allclose(ds.time.values, ds.step.values * dt, rtol=1e-12)
+    assert ds.phi.dims == ("snapshot_time", "x", "y", "z") and ds.pressure.dims == ds.phi.dims
+    # snapshots at t = 0, at the first step past each multiple of the interval, and at the end
+    np.testing.assert_allclose(ds.snapshot_time.values, np.array([0, 5, 9, 12]) * dt, rtol=1e-12)
+    assert ds.phi.dtype == np.float32
+    np.testing.assert_allclose(ds.phi.values[0], _prolate(16).astype(np.float32))
+
+
+def test_params_object_and_dict_give_the_same_run():
+    grid = Grid(16)
+    phi = _prolate(16)
+    a = simulate(phi, grid, {"t_end": 1.0, "max_steps": 4})
+    b = simulate(phi, grid, Params(t_end=1.0, max_steps=4))
+    np.testing.assert_array_equal(a.total_energy.values, b.total_energy.values)
+
+
+def test_t_end_is_hit_exactly():
+    grid = Grid(16)
+    t_end = 3.5 * stepping.Stepper(grid, Params()).dt_bound()
+    ds = simulate(_prolate(16), grid, {"t_end": t_end})
+    assert ds.attrs["stop_reason"] == "t_end"
+    assert float(ds.time[-1]) == pytest.approx(t_end, rel=1e-12)
+    assert int(ds.step[-1]) == 4
+
+
+def test_fixed_dt_above_the_limit_is_refused_with_the_limit():
+    grid = Grid(16)
+    bound = stepping.Stepper(grid, Params()).dt_bound()
+    with pytest.raises(ValueError, match=f"stability limit {bound:.3e}"):
+        simulate(_prolate(16), grid, {"dt": 1.5 * bound, "t_end": 1.0})
+    ds = simulate(_prolate(16), grid, {"dt": bound, "t_end": 1.0, "max_steps": 2})   # at the limit: runs
+    assert float(ds.dt[-1]) == bound
+
+
+def test_nonfinite_phi0_is_refused():
+    phi = _prolate(16)
+    phi[3, 4, 5] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        simulate(phi, Grid(16), {"t_end": 1.0, "max_steps": 2})
+
+
+def test_blow_up_raises_simulation_error_naming_step_and_time(monkeypatch):
+    """Fault injection: constants 200x too large let the automatic dt go far past the limit."""
+    monkeypatch.setattr(stepping, "C_BENDING", 200 * stepping.C_BENDING)
+    monkeypatch.setattr(stepping, "C_STRETCHING", 200 * stepping.C_STRETCHING)
+    with pytest.raises(SimulationError, match=r"at step \d+, t = [0-9.e+-]+") as err:
+        simulate(_prolate(16), Grid(16), {"t_end": 1.0, "max_steps": 200})
+    assert "max |u|" in str(err.value)
+
+
+def test_equilibrium_stop():
+    """Stops at the first diagnostics interval whose relative energy rate |ΔE|/(E Δt) is below
+    the tolerance. Measured on this run (N = 16 prolate, records every 10 steps): the rate
+    peaks at 86 and first falls below 1 near t = 4.3e-3."""
+    tol = 1.0
+    ds = simulate(_prolate(16), Grid(16), {"t_end": 1.0, "diagnostics_every": 10, "equilibrium_tol": tol})
+    assert ds.attrs["stop_reason"] == "equilibrium"
+    e, t = ds.total_energy.values, ds.time.values
+    rate = np.abs(np.diff(e)) / (np.abs(e[1:]) * np.diff(t))
+    assert rate[-1] < tol
+    assert np.all(rate[:-1] >= tol)            # the first crossing, not a later one
+    assert rate.max() > 10 * tol               # it really was relaxing before
+    assert 1e-3 < t[-1] < 1e-2
