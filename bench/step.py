@@ -1,0 +1,80 @@
+"""Cost of one full explicit step (stepping.Stepper.step) and its breakdown, at N = 32, 64, 128.
+
+Shape: the paper's ellipsoid (a = b = 0.35, c = 0.1, τ ≈ 0.6) scaled to the box, the paper's
+parameters, dt from the stability limits. After ``--warm`` warm-up steps (numba compilation,
+FFTW plans), ``--steps`` steps are timed one by one; the breakdown is the median over those
+steps of the time in *forces* (band box + geometry + bending and elastic forces + scatter),
+*fluid* (FluidSolver.step) and *transport* (WENO5 of φ and r0). ``--full`` also times the
+forces on the whole grid (box=False) for comparison. Threads: FFTW and numba use all cores
+unless ``--threads``.
+
+The last line is machine-readable: ``N=64 step_ms=<median>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+
+from vesiflow import shapes  # noqa: E402
+from vesiflow.grid import Grid  # noqa: E402
+from vesiflow.params import Params  # noqa: E402
+from vesiflow.stepping import Stepper  # noqa: E402
+
+
+def bench(n: int, steps: int, warm: int, box: bool = True, threads: int | None = None) -> dict:
+    grid = Grid(n)
+    phi = shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
+    params = Params()
+    timings: dict = {}
+    st = Stepper(grid, params, threads=threads, box=box, timings=timings)
+    s = st.initial_state(phi)
+    dt = st.stable_dt(s)
+    for _ in range(warm):
+        s = st.step(s, dt)
+    total, parts = [], {"forces": [], "fluid": [], "transport": []}
+    for _ in range(steps):
+        timings.clear()
+        t0 = time.perf_counter()
+        s = st.step(s, dt)
+        total.append(time.perf_counter() - t0)
+        for k in parts:
+            parts[k].append(timings.get(k, 0.0))
+    ms = lambda v: 1e3 * statistics.median(v)  # noqa: E731
+    geo = st.last_geometry
+    return {"N": n, "step": ms(total), "min": 1e3 * min(total), **{k: ms(v) for k, v in parts.items()},
+            "box": geo.box_shape, "box_fraction": float(np.prod(geo.box_shape)) / grid.size}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
+    ap.add_argument("--steps", type=int, default=15)
+    ap.add_argument("--warm", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--full", action="store_true", help="also time the full-grid force evaluation")
+    args = ap.parse_args(argv)
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}")
+    print(f"{'N':>4s} {'forces':>8s} {'step ms':>8s} {'(min)':>7s} {'forces':>7s} {'fluid':>7s} {'transp':>7s}  box")
+    rows = {}
+    for n in args.sizes:
+        for box in ((True, False) if args.full else (True,)):
+            steps = args.steps if n < 128 else max(5, args.steps // 3)
+            r = bench(n, steps, args.warm, box=box, threads=args.threads)
+            if box:
+                rows[n] = r
+            print(f"{n:4d} {'box' if box else 'full':>8s} {r['step']:8.1f} {r['min']:7.1f} {r['forces']:7.1f} "
+                  f"{r['fluid']:7.1f} {r['transport']:7.1f}  {r['box']} ({100 * r['box_fraction']:.0f} % of the grid)",
+                  flush=True)
+    n = 64 if 64 in rows else max(rows)
+    print(f"N={n} step_ms={rows[n]['step']:.1f}")
+
+
+if __name__ == "__main__":
+    main()
