@@ -90,3 +90,32 @@ def test_equilibrium_stop():
     assert np.all(rate[:-1] >= tol)            # the first crossing, not a later one
     assert rate.max() > 10 * tol               # it really was relaxing before
     assert 1e-3 < t[-1] < 1e-2
+
+
+# --------------------------------------------------------------------- long runs (slow)
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["perturbed_sphere", "prolate", "paper_ellipsoid"])
+def test_long_run_paper_parameters_n32(case):
+    """The paper's parameters at N = 32 (the smallest N that resolves the paper's ellipsoid,
+    c = 0.1 = 3.2 cells) to t = 0.02 — not t = 1: with dt = 2.3e-6 from the limits that would
+    be 4.4e5 steps (≈ 70 min at 9 ms/step). Measured to t = 0.02 (8739 steps):
+
+    * perturbed sphere (a = b = 0.25, c = 0.265): E 167.15 → 166.97, τ 0.9991 → 1.0008, area
+      drift −1.2e-3, increases between records (50 steps) ≤ 1.3e-5 relative;
+    * prolate τ = 0.9: E 200.4 → 176.4, τ 0.899 → 1.03 (area −9 %: We = 1e-4 does not hold
+      the area, τ > 1 is a shape the area no longer describes), and a bending-energy burst at
+      t ≈ 0.013–0.017 (+25 %) after the near-sphere was reached;
+    * paper ellipsoid: see the assertions.
+    Asserted: no blow-up, the net energy decreases, and the perturbed sphere's floor.
+    """
+    grid = Grid(32)
+    phi = {"perturbed_sphere": lambda: shapes.ellipsoid(grid, 0.25, 0.25, 0.265),
+           "prolate": lambda: _prolate(32),
+           "paper_ellipsoid": lambda: shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)}[case]()
+    ds = simulate(phi, grid, {"t_end": 0.02, "diagnostics_every": 50})
+    e = ds.total_energy.values
+    assert ds.attrs["stop_reason"] == "t_end"
+    assert e[-1] < e[0]
+    if case == "perturbed_sphere":
+        assert np.all(np.diff(e) <= 5e-5 * e[:-1])
+        assert abs(float(ds.area_drift[-1])) < 3e-3

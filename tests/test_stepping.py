@@ -17,7 +17,7 @@ def _prolate(n, tau=0.9, R0=0.2, **kw):
 
 
 # --------------------------------------------------------------------- band box
-@pytest.mark.parametrize("case", ["prolate_walls", "oblate_offcentre", "eq21", "constraint_r0"])
+@pytest.mark.parametrize("case", ["prolate_walls", "oblate_offcentre", "eq21", "paper_elastic", "constraint_r0"])
 def test_band_box_force_equals_full_grid(case):
     """Forces on the band box, scattered back, equal the full-grid forces to round-off."""
     n = 24
@@ -30,6 +30,8 @@ def test_band_box_force_equals_full_grid(case):
     r0 = None
     if case == "eq21":
         params = Params(delta_form="eq21")
+    if case == "paper_elastic":
+        params = Params(elastic_form="paper")
     if case == "constraint_r0":
         params = Params(area_constraint=1e3)
         x, y, z = grid.mesh()
@@ -127,13 +129,17 @@ def test_sphere_at_rest_stays_at_rest():
     """A discrete sphere is not an exact equilibrium: a spurious flow starts and decays.
     Measured to t = 2e-3: final max|u| 6.3e-2 (N = 16), 8.3e-3 (24), 3.2e-3 (32); peak
     0.5–1.0 (against ~100 on a relaxing τ = 0.9 prolate); area drift 1.4e-4, −3.7e-5, −1.7e-5;
-    volume drift 6e-5, 2e-5, 6e-6."""
+    volume drift 6e-5, 2e-5, 6e-6; total energy +3.1e-4, +7.2e-5, +5.4e-5 (the energy law's
+    floor at rest)."""
     a, b = _sphere_run(16), _sphere_run(24)
     ua, ub = a.max_velocity.values, b.max_velocity.values
     assert ua.max() < 1.5 and ub.max() < 1.5
     assert ua[-1] < 0.1 and ub[-1] < 0.3 * ua[-1]          # small and decreasing with N
     assert abs(float(a.area_drift[-1])) < 3e-4 and abs(float(b.area_drift[-1])) < 1e-4
     assert abs(float(a.volume_drift[-1])) < 1.5e-4 and abs(float(b.volume_drift[-1])) < 5e-5
+    # the energy law's floor at rest: the total energy rises by 3.1e-4 (N = 16) and 7.2e-5 (24)
+    ea, eb = a.total_energy.values, b.total_energy.values
+    assert ea.max() / ea[0] - 1 < 5e-4 and eb.max() / eb[0] - 1 < 1.5e-4
 
 
 @pytest.mark.slow

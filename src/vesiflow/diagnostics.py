@@ -2,8 +2,16 @@
 
 ``measure(stepper, state)`` returns one row: reduced bending energy, regularised bending and
 elastic energies, kinetic energy, area, volume, reduced volume, drifts from t = 0, max |u|,
-max |div u|, dt and the thinnest resolved part. The model's energy law (§3.1, no driving) is
-that ``total_energy = E_c/Wc + E_e/We + (Re/2)∫|u|²`` never increases.
+max |div u|, dt and the stretch range |∇φ|/r0 on the band. The model's energy law (§3.1, no
+driving) is that ``total_energy = E_c/Wc + E_e/We (+ the area-constraint energy) + (Re/2)∫|u|²``
+never increases. The geometry is evaluated on the band box of :mod:`vesiflow.stepping`
+(identical to the full grid to round-off) and shared with the next step.
+
+Measured floor of the energy law (tests/test_stepping.py, tests/test_simulate.py): strictly
+decreasing along a relaxing τ = 0.9 prolate (N = 20, every step, 600 steps); on a sphere at rest
+it rises by 3e-4 (N = 16), 7e-5 (24), 5e-5 (32) over t = 2e-3; on a near-equilibrium shape
+held by the area constraint (κ = 1e6) it wanders by up to 1e-3 per 50 steps (dt-independent:
+a spatial discretisation floor, not the time step).
 """
 
 from __future__ import annotations

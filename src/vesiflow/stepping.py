@@ -10,6 +10,24 @@ One explicit step from (φⁿ, uⁿ, pⁿ) — the paper's scheme:
    option), with uⁿ⁺¹ averaged from the faces to the cell centres. The reference stretch r0
    (variational elastic force) is advected alike. No redistancing.
 
+The geometry and forces of step 1 are evaluated on the bounding box of the membrane band
+|φ| ≤ ε|∇φ| grown by ``BOX_MARGIN`` = 4 cells and scattered into the full array
+(:class:`BandGeometry`): the result is the full-grid one to round-off (it is bit-identical in
+the tests), at a cost proportional to the box (at 64³ the paper's ellipsoid box is 29 % of the
+grid). The diagnostics reuse the geometry of the state they measure, which the next step
+then finds in :meth:`Stepper.geometry`'s cache.
+
+Cost (``bench/step.py``, paper ellipsoid, paper parameters, median ms per step on the shared
+2-core machine, load average 1.3–1.7 while measured)::
+
+    N      step    forces   fluid   transport (φ and r0)   | full-grid forces
+    32     13.4     7.0      4.2      2.0                 |  11.7 (7.6 forces)
+    64     50.7    18.1     21.7      9.9                 |  95.9 (53.7)
+    128   371     121      178       68                   | 1228 (860)
+
+The fluid step alone (FluidSolver, its FFT floor, ``bench/fluid.py``: 20.7 ms at 64³) already
+takes most of the 25 ms/step target at 64³, which this module cannot reach by itself.
+
 Time-step limits (explicit membrane forces)
 -------------------------------------------
 ``dt = dt_safety · min(dt_bending, dt_stretching, dt_cfl)`` with
