@@ -144,6 +144,8 @@ def test_sphere_at_rest_stays_at_rest():
 
 @pytest.mark.slow
 def test_sphere_at_rest_long_run_n32():
+    """Measured to t = 1e-2 (4370 steps): peak max|u| 0.88, final 1.1e-3; area drift 1e-6,
+    volume drift 5e-6, total energy +2.4e-5."""
     ds = _sphere_run(32, t_end=1e-2)
     u = ds.max_velocity.values
     assert u.max() < 1.5 and u[-1] < 5e-3
