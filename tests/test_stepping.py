@@ -106,8 +106,9 @@ def test_energy_law_relaxing_prolate():
 
 # --------------------------------------------------------------------- area constraint
 def test_area_constraint_reduces_the_area_drift():
-    """Measured (N = 20 prolate τ = 0.9, 300 steps, t = 2.8e-3): area drift −5.5 % without the
-    constraint, −0.7 % with κ = 1e5 and < 0.1 % with κ = 1e6."""
+    """Measured (N = 20 prolate τ = 0.9, 300 steps, t = 2.8e-3): area drift −6.4 % without the
+    constraint (τ 0.897 → 0.989), −0.80 % with κ = 1e5 (τ → 0.909) and +0.004 % with κ = 1e6
+    (τ → 0.898). The constraint holds the uncorrected ∫δ_ε; the drift is of the corrected area."""
     grid = Grid(20)
     phi = _prolate(20)
     drift = {}
