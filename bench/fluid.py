@@ -7,6 +7,17 @@ and one Poisson solve of 2), and as the last line ``N=64 fluid_step_ms=<median>`
 
     python bench/fluid.py [--threads 2] [--sizes 32 64 128] [--steps 30]
 
+Measured (2-core AMD EPYC VM, threads=2, quietest of several runs on a machine shared with
+other jobs; a busy machine doubles everything):
+
+    N    step ms   rhs/conv  helmholtz  poisson  div+corr  fft floor
+    32     2.2       0.27      1.35      0.43      0.17       1.65
+    64    11.7       1.21      7.66      2.13      0.62       9.16
+   128   ~120       11.8      80.3      21.1       7.3       95.4
+
+i.e. at 64³ the step is the 8 transforms (~1.1 ms each) plus ~2.5 ms of fused point-wise
+work.
+
 Parts: ``rhs`` = assembly of α uⁿ + f − G pⁿ − Re N(uⁿ) (the explicit convection, i.e.
 the "nonlinear" part), ``helmholtz`` = 3 DST solves incl. scaling, ``poisson`` = the DCT
 solve, ``div+corr`` = divergence of u* and the projection/pressure update.
