@@ -3,6 +3,13 @@
 The curated public API; submodules hold the rest (``vesiflow.levelset``, ``vesiflow.shapes``, …).
 """
 
+import os as _os
+
+# Idle OpenMP threads of pyFFTW's and Numba's runtimes must sleep, not spin, or they fight over
+# the cores (a 32³ step went from 3 ms to 330 ms). Only effective before pyfftw is imported and
+# before the first parallel Numba kernel runs, hence here, first.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 __version__ = "0.1.0"
 
 from vesiflow.grid import Grid
@@ -32,6 +39,8 @@ from vesiflow.forces import (
     elastic_energy,
     elastic_force,
 )
+from vesiflow import fluid, transport
+from vesiflow.fluid import FluidSolver
 from vesiflow.params import Params
 from vesiflow.simulate import SimulationError, simulate
 
@@ -66,6 +75,9 @@ __all__ = [
     "HelfrichLaw",
     "ElasticLaw",
     "LinearElasticLaw",
+    "fluid",
+    "transport",
+    "FluidSolver",
     "Params",
     "simulate",
     "SimulationError",
