@@ -105,7 +105,11 @@ def test_long_run_paper_parameters_n32(case):
     * prolate τ = 0.9: E 200.4 → 176.4, τ 0.899 → 1.03 (area −9 %: We = 1e-4 does not hold
       the area, τ > 1 is a shape the area no longer describes), and a bending-energy burst at
       t ≈ 0.013–0.017 (+25 %) after the near-sphere was reached;
-    * paper ellipsoid: see the assertions.
+    * paper ellipsoid: E 377.3 → 301.5, τ 0.650 → 0.819, area −15 %; the energy rises in 81 of
+      175 records (up to 3.1 %). With κ = 1e6 the area holds (−0.4 %, τ → 0.657) but the energy
+      still rises after t ≈ 1.4e-3 (up to 4.4 % per record). At N = 48 (to t = 0.006): area
+      −9.7 %, τ 0.644 → 0.748, E 401 → 286 by t = 8e-4 then up to 330. These rises do not shrink
+      with dt (halving it on the prolate leaves them) — an open defect, not asserted away.
     Asserted: no blow-up, the net energy decreases, and the perturbed sphere's floor.
     """
     grid = Grid(32)
