@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Mapping
 
 import xarray as xr
@@ -143,9 +144,19 @@ def write_initial_shape(spec: CaseSpec, path) -> None:
     write_netcdf(initial_shape_dataset(spec), path)
 
 
+def checkpoint_path(out_path) -> Path:
+    """Where the run writing ``out_path`` keeps its checkpoint: ``<stem>.ckpt.npz`` beside it."""
+    out_path = Path(out_path)
+    return out_path.with_name(out_path.stem + ".ckpt.npz")
+
+
 def run_case(init_path, params: Mapping | None, out_path, threads: int | None = None) -> None:
     """Relax the initial shape in ``init_path`` with ``params`` (fields of
-    :class:`~vesiflow.params.Params`) and write the run dataset atomically to ``out_path``."""
+    :class:`~vesiflow.params.Params`) and write the run dataset atomically to ``out_path``.
+
+    The run checkpoints to :func:`checkpoint_path` (outside the workflow's declared outputs, so a
+    killed job leaves it) and resumes from it when run again with the same inputs; every
+    diagnostics row also goes, as it is recorded, to ``<stem>.diagnostics.tsv`` beside the output."""
     from vesiflow.params import Params
     from vesiflow.simulate import simulate
 
@@ -155,6 +166,9 @@ def run_case(init_path, params: Mapping | None, out_path, threads: int | None = 
         phi0 = init.phi.values.astype("float64")
         case_attrs = {k: init.attrs[k] for k in ("case", "family", "tau_target") if k in init.attrs}
     log.info("%s: running %s to t = %g", case_attrs.get("case", init_path), grid, params.t_end)
-    ds = simulate(phi0, grid, params, threads=threads, extra_attrs={"case": case_attrs})
+    out_path = Path(out_path)
+    ds = simulate(phi0, grid, params, threads=threads, extra_attrs={"case": case_attrs},
+                  checkpoint=checkpoint_path(out_path),
+                  live_diagnostics=out_path.with_name(out_path.stem + ".diagnostics.tsv"))
     ds.attrs.update(case_attrs)
     write_netcdf(ds, out_path)

@@ -156,8 +156,16 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    from vesiflow.simulate import SimulationError, SimulationInterrupted
+
     try:
         args.func(args)
+    except SimulationInterrupted as exc:
+        print(f"vesiflow {args.command}: interrupted: {exc}", file=sys.stderr)
+        return 3
+    except SimulationError as exc:
+        print(f"vesiflow {args.command}: the run failed: {exc}", file=sys.stderr)
+        return 1
     except (UsageError, ValueError) as exc:
         print(f"vesiflow {args.command}: error: {exc}", file=sys.stderr)
         return 2

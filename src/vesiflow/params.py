@@ -38,7 +38,13 @@ _RANGES = {
     "max_steps": (1, None, True, False),
     "equilibrium_tol": (0.0, None, False, False),
     "area_constraint": (0.0, None, True, False),
+    "checkpoint_every_steps": (1, None, True, False),
+    "checkpoint_every_seconds": (0.0, None, False, False),
 }
+
+
+#: fields that may be None although their default is not (None switches the feature off)
+_OPTIONAL = ("checkpoint_every_seconds",)
 
 
 def _range_text(lo, hi, lo_inc, hi_inc) -> str:
@@ -77,6 +83,8 @@ class Params:
     max_steps: int | None = None
     equilibrium_tol: float | None = None
     area_constraint: float = 0.0
+    checkpoint_every_steps: int | None = None
+    checkpoint_every_seconds: float | None = 300.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -86,11 +94,11 @@ class Params:
                     raise ValueError(f"{f.name} = {value!r} is not allowed; choose one of {_CHOICES[f.name]}")
                 continue
             if value is None:
-                if f.default is not None:
+                if f.default is not None and f.name not in _OPTIONAL:
                     raise ValueError(f"{f.name} must be set (no default of None)")
                 continue
             lo, hi, lo_inc, hi_inc = _RANGES[f.name]
-            integer = f.name in ("diagnostics_every", "max_steps")
+            integer = f.name in ("diagnostics_every", "max_steps", "checkpoint_every_steps")
             if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and int(value) != value):
                 kind = "an integer" if integer else "a number"
                 raise ValueError(f"{f.name} must be {kind}, got {value!r}")

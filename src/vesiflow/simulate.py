@@ -18,6 +18,9 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+import signal
+from pathlib import Path
 import time as _time
 from typing import Iterable, Sequence
 
@@ -30,7 +33,7 @@ from vesiflow.io import grid_dataset, provenance
 from vesiflow.params import Params
 from vesiflow.stepping import State, Stepper
 
-__all__ = ["BLOWUP_VELOCITY", "SimulationError", "Observer", "DiagnosticsRecorder", "SnapshotRecorder",
+__all__ = ["BLOWUP_VELOCITY", "SimulationError", "SimulationInterrupted", "Observer", "DiagnosticsRecorder", "SnapshotRecorder",
            "ProgressLogger", "simulate", "run_dataset"]
 
 log = logging.getLogger(__name__)
@@ -41,6 +44,10 @@ BLOWUP_VELOCITY = 1e4
 
 class SimulationError(RuntimeError):
     """The run became non-finite or blew up; the message names the step, time and diagnostic."""
+
+
+class SimulationInterrupted(RuntimeError):
+    """SIGTERM or SIGINT arrived: a checkpoint was written (when configured) and the run stopped."""
 
 
 class Observer:
@@ -59,11 +66,45 @@ class Observer:
 class DiagnosticsRecorder(Observer):
     """Records :data:`vesiflow.diagnostics.VARIABLES` every ``every`` steps (and at t = 0 and the end)."""
 
-    def __init__(self, every: int):
+    def __init__(self, every: int, live_path=None):
         self.every = int(every)
         self.times: list[float] = []
         self.rows: list[dict] = []
         self.reference: dict | None = None
+        self.live_path = live_path
+
+    def _write_live(self, row: dict) -> None:
+        """Append the row to the tab-separated live file, flushed and synced, so that a long
+        run can be watched (``pandas.read_csv(path, sep="\t")``) at any moment."""
+        if self.live_path is None:
+            return
+        names = list(diagnostics.VARIABLES)
+        new = not os.path.exists(self.live_path) or not self.rows[:-1]
+        with open(self.live_path, "w" if new else "a") as fh:
+            if new:
+                fh.write("time\t" + "\t".join(names) + "\n")
+                for t, r in zip(self.times[:-1], self.rows[:-1]):
+                    fh.write(f"{t!r}\t" + "\t".join(repr(r[n]) for n in names) + "\n")
+            fh.write(f"{self.times[-1]!r}\t" + "\t".join(repr(row[n]) for n in names) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    def export(self) -> dict:
+        """What a checkpoint needs to restore this recorder (name → array)."""
+        out = {"time": np.asarray(self.times)}
+        for name in diagnostics.VARIABLES:
+            out[name] = np.asarray([r[name] for r in self.rows])
+        if self.reference is not None:
+            out["reference_area"] = np.float64(self.reference["area"])
+            out["reference_volume"] = np.float64(self.reference["volume"])
+        return out
+
+    def restore(self, data: dict) -> None:
+        self.times = [float(t) for t in data["time"]]
+        names = list(diagnostics.VARIABLES)
+        self.rows = [{n: data[n][i].item() for n in names} for i in range(len(self.times))]
+        if "reference_area" in data:
+            self.reference = {"area": float(data["reference_area"]), "volume": float(data["reference_volume"])}
 
     def _record(self, stepper, state, dt):
         if self.times and state.t == self.times[-1]:
@@ -76,9 +117,11 @@ class DiagnosticsRecorder(Observer):
                 raise SimulationError(f"non-finite {name} at step {state.step}, t = {state.t:.6g}")
         self.times.append(state.t)
         self.rows.append(row)
+        self._write_live(row)
 
     def start(self, stepper, state):
-        self._record(stepper, state, 0.0)
+        if not self.rows:  # (a recorder restored from a checkpoint goes on where it was)
+            self._record(stepper, state, 0.0)
 
     def observe(self, stepper, state, dt):
         self._last_dt = dt
@@ -122,8 +165,24 @@ class SnapshotRecorder(Observer):
         self.p.append(state.p.astype(np.float32))
 
     def start(self, stepper, state):
+        if self.times:  # restored from a checkpoint: go on where it was
+            return
         self._take(state)
         self._next = state.t + self.interval if self.interval else math.inf
+
+    def export(self) -> dict:
+        if not self.times:
+            return {}
+        return {"time": np.asarray(self.times), "phi": np.stack(self.phi), "p": np.stack(self.p),
+                "next": np.float64(self._next)}
+
+    def restore(self, data: dict) -> None:
+        if not data:
+            return
+        self.times = [float(t) for t in data["time"]]
+        self.phi = list(data["phi"])
+        self.p = list(data["p"])
+        self._next = float(data["next"])
 
     def observe(self, stepper, state, dt):
         if state.t >= self._next * (1 - 1e-12):
@@ -183,9 +242,34 @@ def run_dataset(grid: Grid, params: Params, diag: DiagnosticsRecorder, snaps: Sn
     return ds
 
 
+class _SignalFlag:
+    """Turns SIGTERM/SIGINT into a flag the loop checks after each step (main thread only)."""
+
+    def __init__(self):
+        self.received: int | None = None
+        self._old = {}
+
+    def __enter__(self):
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self.received = signum
+
+    def __exit__(self, *exc):
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+        return False
+
+
 def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, *, threads: int | None = None,
              observers: Sequence[Observer] = (), state: State | None = None,
-             extra_attrs: dict | None = None) -> xr.Dataset:
+             extra_attrs: dict | None = None, checkpoint: str | os.PathLike | None = None,
+             live_diagnostics: str | os.PathLike | None = None) -> xr.Dataset:
     """Relax the vesicle ``phi0`` (shape ``grid.shape``, φ < 0 inside) with the model of §3.1.
 
     Parameters
@@ -194,6 +278,14 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
     threads : FFTW threads (default: the cores available).
     observers : further :class:`Observer` objects (e.g. a checkpointer).
     state : resume from this state instead of ``phi0`` at t = 0.
+    checkpoint : path of the checkpoint file (:mod:`vesiflow.checkpoint`). If it exists and matches
+        ``phi0``, the grid and the parameters, the run resumes from it (a mismatch raises
+        :class:`~vesiflow.checkpoint.CheckpointMismatch`); it is rewritten every
+        ``params.checkpoint_every_steps`` steps or ``params.checkpoint_every_seconds`` of wall
+        time, and on SIGTERM/SIGINT, after which :class:`SimulationInterrupted` is raised. It
+        is removed when the run completes.
+    live_diagnostics : path of a tab-separated file that receives every diagnostics row as it is
+        recorded (flushed and synced).
 
     Returns
     -------
@@ -203,17 +295,51 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
     """
     params = params if isinstance(params, Params) else Params.from_dict(params)
     stepper = Stepper(grid, params, threads=threads)
+    fresh = stepper.initial_state(phi0)
     if state is None:
-        state = stepper.initial_state(phi0)
+        state = fresh
     if params.dt is not None:
         stepper.check_dt(params.dt)
-    diag = DiagnosticsRecorder(params.diagnostics_every)
+    diag = DiagnosticsRecorder(params.diagnostics_every, live_path=live_diagnostics)
     snaps = SnapshotRecorder(params.output_interval)
     watchers: list[Observer] = [diag, snaps, ProgressLogger(params.t_end, diagnostics=diag), *observers]
+    saver = None
+    if checkpoint is not None:
+        from vesiflow import checkpoint as ckpt
+
+        fp = ckpt.fingerprint(phi0, grid, params)
+        if Path(checkpoint).exists():
+            state, d, sn = ckpt.load(checkpoint, fp)
+            diag.restore(d)
+            snaps.restore(sn)
+            log.info("resuming from %s at step %d, t = %.6g", checkpoint, state.step, state.t)
+        saver = ckpt.Checkpointer(checkpoint, fp, params.checkpoint_every_steps, params.checkpoint_every_seconds,
+                                  collect=lambda: (diag.export(), snaps.export()))
+        watchers.append(saver)
     for w in watchers:
         w.start(stepper, state)
     reason = "t_end"
+    with _SignalFlag() as flag:
+        state, reason = _loop(stepper, state, params, watchers, diag, flag, saver)
+    for w in watchers:
+        w.finish(stepper, state)
+    if saver is not None and Path(checkpoint).exists():
+        os.unlink(checkpoint)
+    log.info("finished at step %d, t = %.6g (%s)", state.step, state.t, reason)
+    return run_dataset(grid, params, diag, snaps, extra_attrs, reason)
+
+
+def _loop(stepper, state, params, watchers, diag, flag, saver):
+    """Step until a stopping rule fires; returns ``(state, reason)``."""
+    reason = "t_end"
     while True:
+        if flag.received is not None:
+            name = signal.Signals(flag.received).name
+            if saver is not None:
+                saver.write_now()
+                raise SimulationInterrupted(f"{name} at step {state.step}, t = {state.t:.6g}: checkpoint written to "
+                                            f"{saver.path}; run the same command again to resume")
+            raise SimulationInterrupted(f"{name} at step {state.step}, t = {state.t:.6g} (no checkpoint configured)")
         if state.t >= params.t_end * (1 - 1e-12):
             break
         if params.max_steps is not None and state.step >= params.max_steps:
@@ -246,7 +372,4 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
                 and diag.relative_energy_rate() < params.equilibrium_tol):
             reason = "equilibrium"
             break
-    for w in watchers:
-        w.finish(stepper, state)
-    log.info("finished at step %d, t = %.6g (%s)", state.step, state.t, reason)
-    return run_dataset(grid, params, diag, snaps, extra_attrs, reason)
+    return state, reason

@@ -135,6 +135,14 @@ properties:
         description: stop after this many steps
         type: integer
         minimum: 1
+      checkpoint_every_steps:
+        description: steps between checkpoints (omit to checkpoint by wall time only)
+        type: integer
+        minimum: 1
+      checkpoint_every_seconds:
+        description: wall-clock seconds between checkpoints
+        type: number
+        exclusiveMinimum: 0.0
       equilibrium_tol:
         description: stop when |dE/dt|/E falls below this
         type: number

@@ -1,0 +1,128 @@
+"""Checkpoint and resume: atomic files, refused mismatches, kill (SIGTERM, SIGKILL) and resume."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from vesiflow import checkpoint as ckpt
+from vesiflow import shapes
+from vesiflow.grid import Grid
+from vesiflow.params import Params
+from vesiflow.simulate import Observer, simulate
+
+GRID = Grid(16)
+PHI0 = shapes.prolate(GRID, tau=0.95, R0=0.18)
+PARAMS = dict(t_end=2e-4, dt=5e-6, diagnostics_every=4, output_interval=1e-4, checkpoint_every_steps=5)
+
+
+class Crash(Observer):
+    """Simulates a crash (e.g. a node failure) after ``at`` steps."""
+
+    def __init__(self, at):
+        self.at = at
+
+    def observe(self, stepper, state, dt):
+        if state.step == self.at:
+            raise RuntimeError("node lost")
+
+
+def test_save_load_and_mismatch(tmp_path):
+    from vesiflow.stepping import State
+
+    state = State(phi=PHI0.copy(), u=tuple(np.full(s, 0.5) for s in ((17, 16, 16), (16, 17, 16), (16, 16, 17))),
+                  p=np.ones(GRID.shape), t=1.5e-4, step=30, r0=np.ones(GRID.shape))
+    fp = ckpt.fingerprint(PHI0, GRID, Params(**PARAMS))
+    path = ckpt.save(tmp_path / "c.npz", state, fp, {"time": np.arange(3.0)}, {})
+    back, diag, snaps = ckpt.load(path, fp)
+    assert back.step == 30 and back.t == 1.5e-4
+    np.testing.assert_array_equal(back.phi, state.phi)
+    np.testing.assert_array_equal(back.u[2], state.u[2])
+    np.testing.assert_array_equal(diag["time"], np.arange(3.0))
+    # only parameters that change the solution enter the fingerprint
+    assert ckpt.fingerprint(PHI0, GRID, Params(**{**PARAMS, "t_end": 1.0})) == fp
+    other = ckpt.fingerprint(PHI0, GRID, Params(**{**PARAMS, "We": 2e-4}))
+    with pytest.raises(ckpt.CheckpointMismatch, match="other inputs or parameters"):
+        ckpt.load(path, other)
+
+
+def test_failed_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
+    from vesiflow.stepping import State
+
+    state = State(phi=PHI0, u=(np.zeros(1),) * 3, p=np.zeros(1))
+    path = ckpt.save(tmp_path / "c.npz", state, "fp")
+    before = path.read_bytes()
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        ckpt.save(path, state, "fp")
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.npz"]
+
+
+def test_crash_and_resume_equals_the_uninterrupted_run(tmp_path):
+    reference = simulate(PHI0, GRID, PARAMS, threads=1)
+    path = tmp_path / "run.ckpt.npz"
+    with pytest.raises(RuntimeError, match="node lost"):
+        simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path, observers=[Crash(23)])
+    assert ckpt.load(path)[0].step == 20  # the last checkpoint before the crash
+    resumed = simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path)
+    assert not path.exists()  # removed once the run is complete
+    # same steps, same diagnostics records; fields equal to round-off (FFTW plans may differ)
+    np.testing.assert_array_equal(resumed.step, reference.step)
+    np.testing.assert_allclose(resumed.time, reference.time, rtol=1e-14)
+    np.testing.assert_allclose(resumed.phi, reference.phi, rtol=0, atol=1e-6)  # float32 snapshots
+    np.testing.assert_allclose(resumed.energy, reference.energy, rtol=1e-10)
+    # a checkpoint of other parameters is refused, never reused
+    with pytest.raises(RuntimeError):
+        simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path, observers=[Crash(8)])
+    with pytest.raises(ckpt.CheckpointMismatch):
+        simulate(PHI0, GRID, {**PARAMS, "Wc": 0.4}, threads=1, checkpoint=path)
+
+
+def _cli_run(tmp_path, init, out, steps_per_ckpt=5, t_end=1e-3):
+    params = tmp_path / "p.yaml"
+    params.write_text(f"t_end: {t_end}\ndt: 5.0e-6\ndiagnostics_every: 10\ncheckpoint_every_steps: {steps_per_ckpt}\n")
+    return [sys.executable, "-m", "vesiflow.cli", "run", str(init), "--params", str(params), "--threads", "1",
+            "-o", str(out)]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_kill_and_resume(tmp_path, sig):
+    from vesiflow.cases import CaseSpec, checkpoint_path, write_initial_shape
+
+    init = tmp_path / "init.nc"
+    with pytest.warns(UserWarning):
+        write_initial_shape(CaseSpec("prolate", 0.95, 16, 0.18), init)
+    ref_out, out = tmp_path / "ref" / "run.nc", tmp_path / "run.nc"
+    ref_out.parent.mkdir()
+    assert subprocess.run(_cli_run(tmp_path, init, ref_out), capture_output=True).returncode == 0
+    proc = subprocess.Popen(_cli_run(tmp_path, init, out), stderr=subprocess.PIPE, text=True)
+    ck = checkpoint_path(out)
+    deadline = time.monotonic() + 120
+    while not ck.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert ck.exists(), "no checkpoint appeared"
+    time.sleep(0.3)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 3 and "checkpoint written" in err, err
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    assert ck.exists() and not out.exists()  # nothing at the final name, the checkpoint kept
+    assert out.with_name("run.diagnostics.tsv").exists()  # the live diagnostics so far
+    assert subprocess.run(_cli_run(tmp_path, init, out), capture_output=True).returncode == 0
+    a, b = xr.load_dataset(out), xr.load_dataset(ref_out)
+    np.testing.assert_array_equal(a.step, b.step)
+    np.testing.assert_allclose(a.phi, b.phi, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(a.energy, b.energy, rtol=1e-10)
+    assert not ck.exists()
