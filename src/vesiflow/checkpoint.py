@@ -17,13 +17,13 @@ import hashlib
 import json
 import logging
 import os
-import tempfile
 import time as _time
 from pathlib import Path
 
 import numpy as np
 
 from vesiflow.grid import Grid
+from vesiflow.io import atomic_path
 from vesiflow.params import Params
 
 __all__ = ["CheckpointMismatch", "fingerprint", "save", "load", "Checkpointer"]
@@ -54,7 +54,6 @@ def save(path: str | os.PathLike, state, fp: str, diagnostics: dict | None = Non
          snapshots: dict | None = None) -> Path:
     """Write the checkpoint atomically. ``diagnostics``/``snapshots``: name → array."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {
         "format_version": np.int64(FORMAT_VERSION),
         "fingerprint": np.asarray(fp),
@@ -67,17 +66,9 @@ def save(path: str | os.PathLike, state, fp: str, diagnostics: dict | None = Non
     for prefix, group in (("diag__", diagnostics or {}), ("snap__", snapshots or {})):
         for name, value in group.items():
             arrays[prefix + name] = np.asarray(value)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
             np.savez(fh, **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     return path
 
 

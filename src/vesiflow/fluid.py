@@ -111,6 +111,7 @@ import pyfftw  # noqa: E402
 from numba import njit, prange  # noqa: E402
 
 from vesiflow import _r2r  # noqa: E402
+from vesiflow._checks import positive_finite  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
 
 __all__ = [
@@ -143,16 +144,6 @@ def _check_grid(grid) -> Grid:
     if not isinstance(grid, Grid):
         raise TypeError(f"grid must be a vesiflow.grid.Grid, got {type(grid).__name__}")
     return grid
-
-
-def _positive_finite(value, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return v
 
 
 def face_shapes(grid: Grid, boundary: str = "wall") -> tuple:
@@ -662,7 +653,7 @@ class FluidSolver:
 
     @Re.setter
     def Re(self, value) -> None:
-        self._Re = _positive_finite(value, "Re")
+        self._Re = positive_finite("Re", value)
 
     # ------------------------------------------------------------------ setup
     def _plan(self, name, inp, out, axes, direction):
@@ -890,7 +881,7 @@ class FluidSolver:
             ``uⁿ⁺¹`` (face arrays, MAC divergence zero to round-off, walls 0) and ``pⁿ⁺¹``
             (cell-centred, zero mean), which also becomes :attr:`pressure`.
         """
-        dt = _positive_finite(dt, "dt")
+        dt = positive_finite("dt", dt)
         # C-contiguous float64 (no copy when already so): one compiled kernel signature
         u = tuple(np.ascontiguousarray(c) for c in _as_faces(u, "u", self.face_shapes))
         fcen, ffaces = self._check_force(force)

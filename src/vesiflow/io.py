@@ -23,7 +23,7 @@ import xarray as xr
 
 from vesiflow.grid import Grid
 
-__all__ = ["logged", "provenance", "write_netcdf", "grid_dataset", "level_set_variable", "grid_from_dataset"]
+__all__ = ["atomic_path", "logged", "provenance", "write_netcdf", "grid_dataset", "level_set_variable", "grid_from_dataset"]
 
 
 def _git_commit() -> str:
@@ -85,23 +85,16 @@ def level_set_variable(phi: np.ndarray, dtype=np.float64) -> xr.Variable:
                         "units": "1"})
 
 
-def write_netcdf(ds: xr.Dataset, path: str | os.PathLike, compress: bool = True) -> Path:
-    """Write ``ds`` to ``path`` atomically (temporary file in the same directory, then rename).
-
-    Floating 3D fields are zlib-compressed when ``compress``. Raises ``OSError`` with the path on
-    failure; a previous file at ``path`` is left untouched.
-    """
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike):
+    """Yield a temporary path beside ``path``; when the block succeeds the file is synced to disk
+    and renamed to ``path``, otherwise it is removed and ``path`` is left as it was."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    encoding = {}
-    if compress:
-        for name, var in ds.data_vars.items():
-            if var.ndim >= 3 and np.issubdtype(var.dtype, np.floating):
-                encoding[name] = {"zlib": True, "complevel": 4}
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+        yield Path(tmp)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -109,7 +102,22 @@ def write_netcdf(ds: xr.Dataset, path: str | os.PathLike, compress: bool = True)
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-    return path
+
+
+def write_netcdf(ds: xr.Dataset, path: str | os.PathLike, compress: bool = True) -> Path:
+    """Write ``ds`` to ``path`` atomically (temporary file in the same directory, then rename).
+
+    Floating 3D fields are zlib-compressed when ``compress``. Raises ``OSError`` with the path on
+    failure; a previous file at ``path`` is left untouched.
+    """
+    encoding = {}
+    if compress:
+        for name, var in ds.data_vars.items():
+            if var.ndim >= 3 and np.issubdtype(var.dtype, np.floating):
+                encoding[name] = {"zlib": True, "complevel": 4}
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+    return Path(path)
 
 
 @contextlib.contextmanager

@@ -75,6 +75,7 @@ from scipy.optimize import brentq
 from scipy.special import elliprg
 
 from vesiflow import _distance
+from vesiflow._checks import finite, positive_finite
 from vesiflow.grid import Grid
 
 __all__ = [
@@ -199,26 +200,6 @@ class ShapeInfo:
 # =====================================================================================
 # validation
 # =====================================================================================
-def _positive(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return v
-
-
-def _finite(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return v
-
-
 def _check_method(method: str) -> str:
     if method not in _METHODS:
         raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
@@ -231,7 +212,7 @@ def _center(grid: Grid, center) -> tuple:
     c = tuple(np.ravel(np.asarray(center, dtype=object)))
     if len(c) != 3:
         raise ValueError(f"center must be 3 finite numbers (x, y, z), got {center!r}")
-    return tuple(_finite(f"center[{i}]", v) for i, v in enumerate(c))
+    return tuple(finite(f"center[{i}]", v) for i, v in enumerate(c))
 
 
 # =====================================================================================
@@ -285,7 +266,7 @@ def _triaxial_area_legendre(a: float, b: float, c: float) -> float:
 def ellipsoid_area(a: float, b: float, c: float) -> float:
     """Closed-form area of the ellipsoid with semi-axes a, b, c (spheroid formulas when two
     semi-axes are equal, Carlson's R_G form otherwise)."""
-    a, b, c = (_positive(n, v) for n, v in (("a", a), ("b", b), ("c", c)))
+    a, b, c = (positive_finite(n, v) for n, v in (("a", a), ("b", b), ("c", c)))
     if a == b:
         return _spheroid_area(a, c)
     if b == c:
@@ -317,19 +298,19 @@ def dumbbell_geometry(alpha: float, w: float, r: float) -> tuple[float, float]:
 def _validate(kind: str, params: Mapping) -> dict:
     """Checked float parameters of a primitive; ValueError names the parameter and its range."""
     if kind == "sphere":
-        return {"radius": _positive("radius", params["radius"])}
+        return {"radius": positive_finite("radius", params["radius"])}
     if kind == "ellipsoid":
-        return {k: _positive(k, params[k]) for k in ("a", "b", "c")}
+        return {k: positive_finite(k, params[k]) for k in ("a", "b", "c")}
     if kind == "torus":
-        R = _positive("R", params["R"])
-        r = _positive("r", params["r"])
+        R = positive_finite("R", params["R"])
+        r = positive_finite("r", params["r"])
         if not r < R:
             raise ValueError(f"torus needs 0 < r < R (a ring torus with a hole), got R={R!r}, r={r!r}")
         return {"R": R, "r": r}
     if kind == "dumbbell":
-        alpha = _positive("alpha", params["alpha"])
-        w = _positive("w", params["w"])
-        r = _positive("r", params["r"])
+        alpha = positive_finite("alpha", params["alpha"])
+        w = positive_finite("w", params["w"])
+        r = positive_finite("r", params["r"])
         if not w <= r:
             raise ValueError(f"dumbbell neck radius w must satisfy 0 < w <= r = {r!r}, got w={w!r}")
         s = math.sqrt(r * r - w * w)
@@ -414,7 +395,7 @@ _BRENT = dict(xtol=1e-15, rtol=8.9e-16, maxiter=200)
 
 
 def _check_w_over_r(k) -> float:
-    k = _positive("w_over_r", k)
+    k = positive_finite("w_over_r", k)
     if not k <= 1.0:
         raise ValueError(f"w_over_r must satisfy 0 < w_over_r <= 1, got {k!r}")
     return k
@@ -434,7 +415,7 @@ def family_range(name: str, *, w_over_r: float = PAPER_W_OVER_R) -> tuple[float,
 
 
 def _check_tau(name: str, tau, lo: float, hi: float, hi_closed: bool) -> float:
-    t = _finite("tau", tau)
+    t = finite("tau", tau)
     ok = lo < t and (t <= hi if hi_closed else t < hi)
     if not ok:
         rng = f"0 < tau {'<=' if hi_closed else '<'} {hi:.6f}"
@@ -444,7 +425,7 @@ def _check_tau(name: str, tau, lo: float, hi: float, hi_closed: bool) -> float:
 
 def _family_params(name: str, tau, R0, w_over_r=PAPER_W_OVER_R) -> tuple[str, dict, float]:
     """(kind, params, tau) of the family member at ``tau`` with area 4π R0²."""
-    R0 = _positive("R0", R0)
+    R0 = positive_finite("R0", R0)
     if name == "oblate":
         t = _check_tau(name, tau, 0.0, 1.0, True)
         if t == 1.0:
