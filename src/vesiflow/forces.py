@@ -248,9 +248,7 @@ class MembraneGeometry:
     @cached_property
     def grad_n(self) -> np.ndarray:
         # exact derivative of eq 3 from the Hessian of φ, as in levelset._normal_and_gradient
-        hess = _stencils.hessian(self.phi, self.grid.spacing)
-        n_hess = np.einsum("k...,kj...->j...", self.n, hess)
-        return (hess - self.n[:, None] * n_hess[None, :]) / self.safe_norm
+        return levelset.normal_gradient_from(self.n, _stencils.hessian(self.phi, self.grid.spacing), self.safe_norm)
 
     @cached_property
     def _curvatures(self) -> tuple[np.ndarray, np.ndarray]:

@@ -69,16 +69,19 @@ def normal(phi: np.ndarray, grid: Grid) -> np.ndarray:
     return g / _safe_norm(g)
 
 
+def normal_gradient_from(n: np.ndarray, hess: np.ndarray, safe_norm: np.ndarray) -> np.ndarray:
+    """∇n[i, j] = ∂_j n_i = (∂_ij φ − n_i (nᵀ∇²φ)_j) / |∇φ| from n, the Hessian and the floored |∇φ|."""
+    n_hess = np.einsum("k...,kj...->j...", n, hess)  # (nᵀ ∇²φ)_j
+    return (hess - n[:, None] * n_hess[None, :]) / safe_norm
+
+
 def _normal_and_gradient(phi: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     """(n, ∇n) from the gradient and Hessian of φ; ∇n[i, j] = ∂_j n_i."""
     phi = _check_scalar(phi, grid)
     g = _stencils.gradient(phi, grid.spacing)
     norm = _safe_norm(g)
     n = g / norm
-    hess = _stencils.hessian(phi, grid.spacing)
-    n_hess = np.einsum("k...,kj...->j...", n, hess)  # (nᵀ ∇²φ)_j
-    grad_n = (hess - n[:, None] * n_hess[None, :]) / norm
-    return n, grad_n
+    return n, normal_gradient_from(n, _stencils.hessian(phi, grid.spacing), norm)
 
 
 def normal_gradient(phi: np.ndarray, grid: Grid) -> np.ndarray:
