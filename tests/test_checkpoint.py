@@ -126,3 +126,33 @@ def test_kill_and_resume(tmp_path, sig):
     np.testing.assert_allclose(a.phi, b.phi, rtol=0, atol=1e-6)
     np.testing.assert_allclose(a.energy, b.energy, rtol=1e-10)
     assert not ck.exists()
+
+
+def test_disk_full_at_the_end_keeps_the_finished_run_in_the_checkpoint(tmp_path, monkeypatch):
+    from vesiflow import cases
+    from vesiflow.cases import CaseSpec, checkpoint_path, run_case, write_initial_shape
+
+    init, out = tmp_path / "init.nc", tmp_path / "run.nc"
+    with pytest.warns(UserWarning):
+        write_initial_shape(CaseSpec("prolate", 0.95, 16, 0.18), init)
+    real = cases.write_netcdf
+
+    def disk_full(ds, path, **kw):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cases, "write_netcdf", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        run_case(init, PARAMS, out, threads=1)
+    assert checkpoint_path(out).exists() and not out.exists()
+    monkeypatch.setattr(cases, "write_netcdf", real)
+    run_case(init, PARAMS, out, threads=1)  # resumes at t_end: no step is repeated
+    assert xr.load_dataset(out).step.values[-1] == 40 and not checkpoint_path(out).exists()
+
+
+def test_progress_bar_on_a_terminal(capsys):
+    from vesiflow.simulate import ProgressLogger
+
+    simulate(PHI0, GRID, {**PARAMS, "t_end": 5e-5}, threads=1,
+             observers=[ProgressLogger(5e-5, every_seconds=0.0, tty=True)])
+    err = capsys.readouterr().err
+    assert "\r[" in err and "steps/s ETA" in err and "100.0%" in err

@@ -8,6 +8,7 @@ builds the initial level set of a case as a self-describing xarray Dataset (``in
 from __future__ import annotations
 
 import logging
+import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Mapping
@@ -167,8 +168,12 @@ def run_case(init_path, params: Mapping | None, out_path, threads: int | None = 
         case_attrs = {k: init.attrs[k] for k in ("case", "family", "tau_target") if k in init.attrs}
     log.info("%s: running %s to t = %g", case_attrs.get("case", init_path), grid, params.t_end)
     out_path = Path(out_path)
-    ds = simulate(phi0, grid, params, threads=threads, extra_attrs={"case": case_attrs},
-                  checkpoint=checkpoint_path(out_path),
-                  live_diagnostics=out_path.with_name(out_path.stem + ".diagnostics.tsv"))
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    if not os.access(out_path.parent, os.W_OK):
+        raise OSError(f"output directory {out_path.parent} is not writable")
+    ckpt = checkpoint_path(out_path)
+    ds = simulate(phi0, grid, params, threads=threads, extra_attrs={"case": case_attrs}, checkpoint=ckpt,
+                  live_diagnostics=out_path.with_name(out_path.stem + ".diagnostics.tsv"), keep_checkpoint=True)
     ds.attrs.update(case_attrs)
-    write_netcdf(ds, out_path)
+    write_netcdf(ds, out_path)  # if this fails (disk full), the checkpoint still holds the finished run
+    ckpt.unlink(missing_ok=True)

@@ -20,6 +20,7 @@ import logging
 import math
 import os
 import signal
+import sys
 from pathlib import Path
 import time as _time
 from typing import Iterable, Sequence
@@ -207,8 +208,10 @@ class SnapshotRecorder(Observer):
 class ProgressLogger(Observer):
     """A log line every ``every_seconds`` of wall time: step, t, dt, e, τ, drift, steps/s, ETA."""
 
-    def __init__(self, t_end: float, every_seconds: float = 10.0, diagnostics: DiagnosticsRecorder | None = None):
+    def __init__(self, t_end: float, every_seconds: float = 10.0, diagnostics: DiagnosticsRecorder | None = None,
+                 tty: bool | None = None):
         self.t_end = t_end
+        self.tty = sys.stderr.isatty() if tty is None else tty
         self.every = every_seconds
         self.diagnostics = diagnostics
         self._wall0 = self._last = 0.0
@@ -226,6 +229,13 @@ class ProgressLogger(Observer):
         rate = (state.step - self._step0) / max(now - self._wall0, 1e-9)
         eta = (self.t_end - state.t) / dt / rate if dt > 0 and rate > 0 else math.inf
         row = self.diagnostics.rows[-1] if self.diagnostics and self.diagnostics.rows else {}
+        if self.tty:
+            frac = min(state.t / self.t_end, 1.0) if self.t_end > 0 else 1.0
+            bar = "#" * int(30 * frac)
+            sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f}% step {state.step} t={state.t:.4g} "
+                             f"e={row.get('energy', math.nan):.4f} {rate:.0f} steps/s ETA {eta:.0f} s ")
+            sys.stderr.flush()
+            return
         log.info("step %d t=%.5g dt=%.3g e=%.5f tau=%.5f area_drift=%.2e  %.1f steps/s, ETA %.0f s",
                  state.step, state.t, dt, row.get("energy", math.nan), row.get("reduced_volume", math.nan),
                  row.get("area_drift", math.nan), rate, eta)
@@ -269,7 +279,7 @@ class _SignalFlag:
 def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, *, threads: int | None = None,
              observers: Sequence[Observer] = (), state: State | None = None,
              extra_attrs: dict | None = None, checkpoint: str | os.PathLike | None = None,
-             live_diagnostics: str | os.PathLike | None = None) -> xr.Dataset:
+             live_diagnostics: str | os.PathLike | None = None, keep_checkpoint: bool = False) -> xr.Dataset:
     """Relax the vesicle ``phi0`` (shape ``grid.shape``, φ < 0 inside) with the model of §3.1.
 
     Parameters
@@ -283,7 +293,8 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
         :class:`~vesiflow.checkpoint.CheckpointMismatch`); it is rewritten every
         ``params.checkpoint_every_steps`` steps or ``params.checkpoint_every_seconds`` of wall
         time, and on SIGTERM/SIGINT, after which :class:`SimulationInterrupted` is raised. It
-        is removed when the run completes.
+        is removed when the run completes unless ``keep_checkpoint`` (a caller that still has
+        to write the result removes it itself once the result is safe).
     live_diagnostics : path of a tab-separated file that receives every diagnostics row as it is
         recorded (flushed and synced).
 
@@ -323,7 +334,7 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
         state, reason = _loop(stepper, state, params, watchers, diag, flag, saver)
     for w in watchers:
         w.finish(stepper, state)
-    if saver is not None and Path(checkpoint).exists():
+    if saver is not None and not keep_checkpoint and Path(checkpoint).exists():
         os.unlink(checkpoint)
     log.info("finished at step %d, t = %.6g (%s)", state.step, state.t, reason)
     return run_dataset(grid, params, diag, snaps, extra_attrs, reason)
