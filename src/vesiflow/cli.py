@@ -88,7 +88,13 @@ def _cmd_run(args) -> None:
             raise UsageError(f"--set expects KEY=VALUE, got {item!r}")
         import yaml
 
-        params[key] = yaml.safe_load(value)
+        value = yaml.safe_load(value)
+        if isinstance(value, str):  # YAML 1.1 reads 1.0e6 (no exponent sign) as a string
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        params[key] = value
     Params.from_dict(params)  # validate before reading the input or writing anything
     if not Path(args.input).exists():
         raise UsageError(f"initial shape {args.input} does not exist")
