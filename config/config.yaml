@@ -3,6 +3,7 @@
 # steps (dt ~ 2.2e-6 at 32^3, bending-limited) to t = 0.005: the first relaxation transient.
 # Longer runs of the explicit scheme at 32^3 show a slow rise of the total energy and, for the
 # thin oblates, blow-ups (issue 4); tau = 0.55 is only 3.9 cells thick at 32^3 and is left out.
+# The global area constraint keeps tau, the sweep's variable, where the case put it.
 grid:
   n: 32
 sweep:
@@ -14,6 +15,7 @@ model:              # vesiflow.params.Params; omitted keys take the paper's valu
   Re: 0.01
   We: 1.0e-4
   Wc: 0.3
+  area_constraint: 1.0e+6   # global area constraint: We = 1e-4 alone lets the area fall by 4-27 % by t = 0.005
 run:
   t_end: 0.005
   diagnostics_every: 20

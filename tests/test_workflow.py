@@ -56,6 +56,11 @@ def test_end_to_end_on_the_test_config(tmp_path):
                              concat_dim="case")
     assert runs.sizes["case"] == 2 and runs.phi.chunks is not None
     runs.close()
+    # the browsable report of the figures
+    report = tmp_path / "report.html"
+    out = snakemake("--directory", str(tmp_path), "--configfile", str(ROOT / ".test" / "config.yaml"),
+                    "--report", str(report))
+    assert out.returncode == 0 and report.stat().st_size > 100_000, out.stderr[-2000:]
 
 
 def test_schema_model_and_run_sections_match_params():

@@ -46,7 +46,7 @@ rule figure:
     output:
         report(
             "results/figures/{figure}.png",
-            caption="../report/{figure}.rst",
+            caption="../report/sweep_figure.rst",
             category="Sweep",
         ),
     log:
