@@ -68,6 +68,13 @@ def _save(fig, path) -> Path:
     return path
 
 
+def _by_tau(ds) -> tuple[np.ndarray, int, int]:
+    """Case order by final τ and a grid of panels (at most 5 columns) for them."""
+    order = np.argsort(ds.tau_final.values)
+    ncols = min(len(order), 5)
+    return order, int(np.ceil(len(order) / ncols)), ncols
+
+
 def phase_diagram(sweep, path) -> Path:
     """Final reduced bending energy against final reduced volume, one marker per family; the
     initial states as open markers; the axisymmetric reference branches (``branch_energy`` of
@@ -104,10 +111,7 @@ def shape_gallery(sweep, path) -> Path:
 
     plt = _pyplot()
     ds = _load(sweep)
-    order = np.argsort(ds.tau_final.values)
-    n = len(order)
-    ncols = min(n, 5)
-    nrows = int(np.ceil(n / ncols))
+    order, nrows, ncols = _by_tau(ds)
     fig = plt.figure(figsize=(2.6 * ncols, 2.8 * nrows), constrained_layout=True)
     spacing = tuple(float(ds[c][1] - ds[c][0]) for c in "xyz")
     for k, i in enumerate(order):
@@ -147,10 +151,7 @@ def cross_sections(sweep, path) -> Path:
     the paper's figures."""
     plt = _pyplot()
     ds = _load(sweep)
-    order = np.argsort(ds.tau_final.values)
-    n = len(order)
-    ncols = min(n, 5)
-    nrows = int(np.ceil(n / ncols))
+    order, nrows, ncols = _by_tau(ds)
     fig, axes = plt.subplots(nrows, ncols, figsize=(2.6 * ncols, 2.6 * nrows), squeeze=False,
                              constrained_layout=True)
     for ax in axes.flat:

@@ -82,7 +82,7 @@ import xarray as xr
 from scipy import interpolate, optimize
 from scipy.spatial import cKDTree
 
-from vesiflow import _axisym
+from vesiflow import _axisym, shapes
 from vesiflow.grid import Grid
 
 __all__ = [
@@ -938,14 +938,7 @@ def profile_level_set(rho, z, grid: Grid, scale: float = 1.0, center=None, margi
     r_max = scale * rho.max()
     half_z = scale * 0.5 * (z.max() - z.min())
     ext = (r_max, r_max, half_z)
-    for a, axis in enumerate("xyz"):
-        lo = c[a] - ext[a] - grid.lower[a]
-        hi = grid.upper[a] - (c[a] + ext[a])
-        if min(lo, hi) < margin:
-            raise ValueError(
-                f"the shape does not fit in the box along {axis}: it spans "
-                f"[{c[a] - ext[a]:.6g}, {c[a] + ext[a]:.6g}] in [{grid.lower[a]:.6g}, "
-                f"{grid.upper[a]:.6g}] and needs a margin of {margin:g}")
+    shapes.check_fit(grid, c, ext, margin)
     P = np.stack([rho, z - zmid], axis=1)
     N = np.stack([n_rho, n_z], axis=1)
     tree = cKDTree(P)

@@ -99,6 +99,7 @@ __all__ = [
     "geometry",
     "level_set",
     "redistance",
+    "check_fit",
     "reduced_volume",
     "ellipsoid_area",
     "dumbbell_geometry",
@@ -512,8 +513,10 @@ def _raw(kind: str, p: Mapping, x, y, z) -> np.ndarray:
     raise ValueError(f"unknown shape {kind!r}")
 
 
-def _check_fit(grid: Grid, center: tuple, extent: tuple) -> None:
-    margin = 2.0 * EPS_CELLS * grid.dx
+def check_fit(grid: Grid, center, extent, margin: float | None = None) -> None:
+    """ValueError unless the box ``center ± extent`` keeps ``margin`` (default 2ε = 3 cells) from
+    every wall of ``grid``; the message gives the span, the box and the margin."""
+    margin = 2.0 * EPS_CELLS * grid.dx if margin is None else float(margin)
     for i, axis in enumerate("xyz"):
         lo = center[i] - extent[i] - grid.lower[i]
         hi = grid.upper[i] - (center[i] + extent[i])
@@ -522,7 +525,7 @@ def _check_fit(grid: Grid, center: tuple, extent: tuple) -> None:
                 f"shape does not fit in the box along {axis}: it spans "
                 f"[{center[i] - extent[i]:.6g}, {center[i] + extent[i]:.6g}] in "
                 f"[{grid.lower[i]:.6g}, {grid.upper[i]:.6g}], leaving {min(lo, hi):.6g} to the "
-                f"nearer wall; at least 2*eps = {margin:.6g} ({2 * EPS_CELLS:g} cells) is needed")
+                f"nearer wall; at least {margin:.6g} ({margin / grid.dx:g} cells) is needed")
 
 
 def _check_thin(info: ShapeInfo, stacklevel: int) -> None:
@@ -545,7 +548,7 @@ def _build(kind, family, params, target_tau, grid, center, method, stacklevel):
     p = _validate(kind, params)
     c = _center(grid, center)
     inf = _make_info(kind, family, p, c, target_tau, grid, method)
-    _check_fit(grid, c, inf.extent)
+    check_fit(grid, c, inf.extent)
     _check_thin(inf, stacklevel)
     x, y, z = _local(grid, c)
     if method == "exact":

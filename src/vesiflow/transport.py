@@ -73,6 +73,7 @@ import numba
 import numpy as np
 
 from vesiflow import _weno_kernels as _k
+from vesiflow._checks import positive_finite
 from vesiflow.grid import Grid
 
 __all__ = ["advection_weno5", "advect", "cfl_dt", "SCHEMES", "EPS_WENO", "GHOST"]
@@ -233,12 +234,7 @@ def advect(phi: np.ndarray, velocity: np.ndarray, grid: Grid, dt: float,
     """
     if not isinstance(scheme, str) or scheme not in SCHEMES:
         raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
-    try:
-        dt_f = float(dt)
-    except (TypeError, ValueError):
-        raise ValueError(f"dt must be a finite positive number, got {dt!r}") from None
-    if not (np.isfinite(dt_f) and dt_f > 0.0):
-        raise ValueError(f"dt must be a finite positive number, got {dt!r}")
+    dt_f = positive_finite("dt", dt)
     phi = _check_phi(phi, grid)
     velocity = _check_velocity(velocity, grid)
     flags = _periodic_flags(periodic)
