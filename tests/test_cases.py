@@ -5,7 +5,7 @@ import pytest
 import xarray as xr
 
 from vesiflow import integrals, shapes
-from vesiflow.cases import CaseSpec, cases_from_config, initial_shape_dataset, write_initial_shape
+from vesiflow.cases import CaseSpec, cases_from_config, write_initial_shape
 from vesiflow.sweep import shapes_table
 
 

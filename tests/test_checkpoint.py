@@ -1,6 +1,5 @@
 """Checkpoint and resume: atomic files, refused mismatches, kill (SIGTERM, SIGKILL) and resume."""
 
-import os
 import signal
 import subprocess
 import sys

@@ -1,7 +1,6 @@
 """The run loop: dataset layout, stopping rules, refusal of a too-large dt, blow-up reports
 (tiny grids; the long runs are marked slow)."""
 
-import math
 
 import numpy as np
 import pytest

@@ -1,12 +1,10 @@
 """The Snakemake workflow: lint, config validation, and an end-to-end run on .test/config.yaml."""
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 import xarray as xr
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -23,7 +23,7 @@ import signal
 import sys
 from pathlib import Path
 import time as _time
-from typing import Iterable, Sequence
+from typing import Sequence
 
 import numpy as np
 import xarray as xr
@@ -329,7 +329,6 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
         watchers.append(saver)
     for w in watchers:
         w.start(stepper, state)
-    reason = "t_end"
     with _SignalFlag() as flag:
         state, reason = _loop(stepper, state, params, watchers, diag, flag, saver)
     for w in watchers:

@@ -275,12 +275,7 @@ def cfl_dt(velocity: np.ndarray, grid: Grid, cfl: float = 0.5) -> float:
     float
         The time step; ``inf`` for a velocity that vanishes everywhere.
     """
-    try:
-        cfl_f = float(cfl)
-    except (TypeError, ValueError):
-        raise ValueError(f"cfl must be a finite positive number, got {cfl!r}") from None
-    if not (np.isfinite(cfl_f) and cfl_f > 0.0):
-        raise ValueError(f"cfl must be a finite positive number, got {cfl!r}")
+    cfl_f = positive_finite("cfl", cfl)
     velocity = _check_velocity(velocity, grid)
     ihx, ihy, ihz = _inv_spacing(grid)
     with _threads(grid):
