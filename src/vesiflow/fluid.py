@@ -405,6 +405,19 @@ def _scale_sep(a, lx, ly, lz, alpha, factor, o0, o1, o2):
                 a[o0 + i, o1 + j, o2 + k] *= factor / (base + lz[k])
 
 
+@njit(parallel=True, cache=True, error_model="numpy")
+def _scale_sep_stabilised(a, lx, ly, lz, alpha, c5, c3, factor, o0, o1, o2):
+    """``a[...] *= factor / (alpha + λ + λ^{3/2} (c3 + c5 λ))`` with ``λ = lx[i] + ly[j] + lz[k]``:
+    :func:`_scale_sep` with the stabilising multiplier of :class:`FluidSolver` (``c5``, ``c3``
+    already multiplied by dt)."""
+    for i in prange(lx.size):
+        for j in range(ly.size):
+            base = lx[i] + ly[j]
+            for k in range(lz.size):
+                lam = base + lz[k]
+                a[o0 + i, o1 + j, o2 + k] *= factor / (alpha + lam + lam * np.sqrt(lam) * (c3 + c5 * lam))
+
+
 @njit(parallel=True, cache=True)
 def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz):
     """Interior faces of ``b = α u + f − G p − re_conv · N(u)`` (wall faces of ``b`` untouched).
@@ -592,6 +605,13 @@ class FluidSolver:
         Rotational pressure correction (default) or the standard incremental one.
     convection : bool
         Include the explicit ``Re N(u)`` term (default); ``False`` gives unsteady Stokes.
+    stabiliser : (s5, s3)
+        Coefficients of the implicit stabilising term ``dt (s5 (−Δ_h)^{5/2} + s3 (−Δ_h)^{3/2})
+        uⁿ⁺¹`` added to the left of the momentum equation (the semi-implicit membrane scheme
+        of :mod:`vesiflow.stepping`). The fractional powers are taken mode by mode in the
+        Helmholtz transforms (same eigenvalues as ``−Δ_h``), so it costs nothing. It vanishes
+        with the velocity, so steady states are unchanged. Default ``(0, 0)``: the paper's
+        scheme, bit for bit.
     planner_effort : str
         FFTW planner flag, one of ``FFTW_ESTIMATE``, ``FFTW_MEASURE`` (default),
         ``FFTW_PATIENT``, ``FFTW_EXHAUSTIVE``.
@@ -612,9 +632,10 @@ class FluidSolver:
     """
 
     def __init__(self, grid: Grid, Re: float = 0.01, boundary: str = "wall", threads: int | None = None,
-                 *, rotational: bool = True, convection: bool = True,
+                 *, rotational: bool = True, convection: bool = True, stabiliser=(0.0, 0.0),
                  planner_effort: str = "FFTW_MEASURE", wisdom_file=None):
         self.grid = _check_grid(grid)
+        self.stabiliser = stabiliser
         self.Re = Re
         self.boundary = _check_boundary(boundary)
         if threads is None:
@@ -645,6 +666,22 @@ class FluidSolver:
             self._setup_periodic()
         if _r2r.plan_count() > n_before:
             _r2r.save_wisdom(self._wisdom_path)
+
+    @property
+    def stabiliser(self) -> tuple:
+        """``(s5, s3)`` of the stabilising term (see the class docstring), both finite, ≥ 0."""
+        return self._stabiliser
+
+    @stabiliser.setter
+    def stabiliser(self, value) -> None:
+        try:
+            s5, s3 = (float(v) for v in value)
+        except (TypeError, ValueError):
+            raise ValueError(f"stabiliser must be a pair (s5, s3) of numbers >= 0, got {value!r}") from None
+        for name, v in (("stabiliser[0] (s5)", s5), ("stabiliser[1] (s3)", s3)):
+            if not math.isfinite(v) or v < 0.0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        self._stabiliser = (s5, s3)
 
     @property
     def Re(self) -> float:
@@ -765,19 +802,26 @@ class FluidSolver:
         hat[0, 0, 0] = 0.0  # the zero mode (eigenvalue 0): zero-mean solution
         self.plans["poisson_inv"].execute()
 
-    def _helmholtz_inplace(self, alpha):
-        """Each velocity buffer ← ``(α − Δ_h)⁻¹`` of itself (interior faces)."""
+    def _helmholtz_inplace(self, alpha, c5=0.0, c3=0.0):
+        """Each velocity buffer ← ``(α − Δ_h + c5 (−Δ_h)^{5/2} + c3 (−Δ_h)^{3/2})⁻¹`` of itself
+        (interior faces); ``c5 = c3 = 0`` is the plain Helmholtz solve."""
+        stab = c5 != 0.0 or c3 != 0.0
+
+        def scale(arr, eig, offsets):
+            if stab:
+                _scale_sep_stabilised(arr, *eig, alpha, c5, c3, 1.0 / self._norm, *offsets)
+            else:
+                _scale_sep(arr, *eig, alpha, 1.0 / self._norm, *offsets)
+
         if self.boundary == "wall":
             for a in range(3):
                 self.plans[f"helmholtz_fwd_{'xyz'[a]}"].execute()
-                lx, ly, lz = self._eig[a]
-                _scale_sep(self._buf[a], lx, ly, lz, alpha, 1.0 / self._norm, *self._offsets[a])
+                scale(self._buf[a], self._eig[a], self._offsets[a])
                 self.plans[f"helmholtz_inv_{'xyz'[a]}"].execute()
         else:
             self.plans["helmholtz_fwd"].execute()
-            lx, ly, lz = self._peig
             for a in range(3):
-                _scale_sep(self._vhat[a], lx, ly, lz, alpha, 1.0 / self._norm, 0, 0, 0)
+                scale(self._vhat[a], self._peig, (0, 0, 0))
             self.plans["helmholtz_inv"].execute()
 
     def solve_poisson(self, rhs) -> np.ndarray:
@@ -904,6 +948,7 @@ class FluidSolver:
         rot = 1.0 if self.rotational else 0.0
         timer = _Timer(timings)
         p_new = np.empty(self.shape)
+        self._stab_dt = (dt * self.stabiliser[0], dt * self.stabiliser[1])
         with self._numba_threads():
             self._step(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer)
         self.pressure = p_new
@@ -923,7 +968,7 @@ class FluidSolver:
                 _rhs_wall(u[0], u[1], u[2], dummy.reshape(1, 1, 1, 1), ffaces[0], ffaces[1], ffaces[2],
                           False, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz)
             timer.lap("rhs")
-            self._helmholtz_inplace(alpha)
+            self._helmholtz_inplace(alpha, *self._stab_dt)
             timer.lap("helmholtz")
             _div_wall(bx, by, bz, ihx, ihy, ihz, rot, p, self._pbuf, p_new)
             timer.lap("divergence")
@@ -961,7 +1006,7 @@ class FluidSolver:
             if nl is not None:
                 b[a] -= re_conv * nl[a]
         timer.lap("rhs")
-        self._helmholtz_inplace(alpha)
+        self._helmholtz_inplace(alpha, *self._stab_dt)
         timer.lap("helmholtz")
         d = divergence(tuple(b), g, "periodic")
         np.subtract(p, rot * d, out=p_new)

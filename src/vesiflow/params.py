@@ -17,7 +17,7 @@ _CHOICES = {
     "elastic_form": ("variational", "paper"),
     "transport_scheme": ("euler", "ssp-rk3"),
     "boundary": ("wall", "periodic"),
-    "time_stepping": ("explicit",),
+    "time_stepping": ("explicit", "stabilised"),
 }
 
 # (lower, upper, lower_inclusive, upper_inclusive) for numeric fields; None = unbounded
@@ -40,6 +40,9 @@ _RANGES = {
     "area_constraint": (0.0, None, True, False),
     "checkpoint_every_steps": (1, None, True, False),
     "checkpoint_every_seconds": (0.0, None, False, False),
+    "stabiliser_bending": (0.0, None, True, False),
+    "stabiliser_stretching": (0.0, None, True, False),
+    "dt_gain": (1.0, None, True, False),
 }
 
 
@@ -60,6 +63,13 @@ class Params:
 
     Optional fields (``dt``, ``output_interval``, ``max_steps``, ``equilibrium_tol``) are ``None``
     when unset: ``dt=None`` means the largest stable step (see the stepping module).
+
+    ``time_stepping``: ``"explicit"`` (the paper's scheme, dt ∝ Δx³) or ``"stabilised"``
+    (:mod:`vesiflow.stepping`): the fluid step carries the implicit term
+    ``dt (s5 (−Δ)^{5/2} + s3 (−Δ)^{3/2}) uⁿ⁺¹`` with ``s5 = stabiliser_bending · α/Wc`` and
+    ``s3 = stabiliser_stretching · λ/We``, the area constraint is implicit, and
+    ``dt = dt_safety · min(dt_gain · dt_bending, CFL)`` with a CFL rejection on uⁿ⁺¹. The
+    three stabiliser fields are ignored by the explicit scheme.
     """
 
     Re: float = 0.01
@@ -85,6 +95,9 @@ class Params:
     area_constraint: float = 0.0
     checkpoint_every_steps: int | None = None
     checkpoint_every_seconds: float | None = 300.0
+    stabiliser_bending: float = 0.3
+    stabiliser_stretching: float = 0.1
+    dt_gain: float = 100.0
 
     def __post_init__(self):
         for f in fields(self):

@@ -366,6 +366,7 @@ def _loop(stepper, state, params, watchers, diag, flag, saver):
             raise SimulationError(f"blow-up at step {state.step + 1}, t = {state.t + dt:.6g}: the step failed "
                                   f"({type(err).__name__}: {err}); last max |u| = "
                                   f"{max(float(np.abs(c).max()) for c in state.u):.3g}, dt = {dt:.3g}") from err
+        dt = new.t - state.t
         state = new
         speed = max(float(np.abs(c).max()) for c in state.u)
         if not math.isfinite(speed) or speed > BLOWUP_VELOCITY:

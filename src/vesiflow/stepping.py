@@ -10,6 +10,45 @@ One explicit step from (φⁿ, uⁿ, pⁿ) — the paper's scheme:
    option), with uⁿ⁺¹ averaged from the faces to the cell centres. The reference stretch r0
    (variational elastic force) is advected alike. No redistancing.
 
+Stabilised scheme (``time_stepping="stabilised"``)
+-------------------------------------------------
+The explicit membrane forces limit dt to ``∝ Δx³`` (bending) and ``∝ Δx`` (stretching), see
+below. The stabilised scheme keeps the forces of step 1 explicit, as in the paper, and adds to
+the left of the momentum equation the implicit linear term
+
+    dt · (s5 (−Δ_h)^{5/2} + s3 (−Δ_h)^{3/2}) uⁿ⁺¹,   s5 = stabiliser_bending · α/Wc,
+                                                      s3 = stabiliser_stretching · λ/We,
+
+the fractional powers taken mode by mode in the DST bases in which the Helmholtz solve is
+already diagonal (:class:`~vesiflow.fluid.FluidSolver`, no extra transform). Why these powers:
+linearised about a flat membrane, a normal mode of wavenumber q feels the bending force
+``(α/Wc) q⁴ X`` and the Stokes flow answers a surface force f with the velocity ``f/(4q)``; the
+explicit step is stable only while ``dt (α/Wc) q³/4 < 2``, hence ``dt ∝ Δx³``. A volume operator
+with the symbol ``dt s |k|^{2m}`` adds to the surface resistance ``4q`` a term ``∝ dt s q^{2m−1}``:
+m = 5/2 matches the bending stiffness ``q⁴`` at every q (the step is then stable at every dt once
+s5 exceeds ``(2/15π) α/Wc ≈ 0.042 α/Wc`` in this model), m = 3/2 the stretching stiffness
+``q²``. It is the linearised backward-Euler correction ``F(φⁿ⁺¹) ≈ F(φⁿ) − dt K uⁿ⁺¹`` with the
+membrane stiffness K replaced by an isotropic volume operator of the same scaling: it vanishes
+with the velocity, so the steady states (u = 0, ``F = ∇p``) are the explicit scheme's, and it is
+a consistent O(dt) perturbation of the transient. The damping form ``uⁿ⁺¹`` rather than
+``uⁿ⁺¹ − uⁿ`` makes every linear mode decay monotonically (no oscillating velocity memory).
+
+The global area constraint (a rank-one stiffness ``κ/S0 · g gᵀ`` with ``g = H δ n``) is taken
+implicitly instead: ``S^{n+1} ≈ Sⁿ + dt ⟨g, uⁿ⁺¹⟩`` gives ``uⁿ⁺¹ = u₀ − (κ dt/S0) X w`` with ``u₀``
+the step with the explicit constraint force, ``w`` the fluid response to g (one more fluid
+solve) and ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). With the
+constraint force left explicit, κ = 1e6 at 100× the explicit dt goes unstable (32³ prolate:
+total energy 196 → 337 by t = 0.017, max|u| 190). Time step: ``dt = dt_safety · min(dt_gain · dt_bending,
+cfl Δx / max|uⁿ|)``, and a step whose new velocity violates the CFL condition is redone with
+``dt_safety · cfl Δx / max|uⁿ⁺¹|`` (a fluid step only: the forces depend on φⁿ).
+
+Defaults ``stabiliser_bending = 0.3``, ``stabiliser_stretching = 0.1``, ``dt_gain = 100``.
+Measured (prolate τ = 0.9, R0 = 0.2, paper parameters, 200 adaptive steps, "stable" = finite,
+max|u| not growing, total energy never up by more than 1e-3 between samples 10 steps apart):
+with ``stabiliser_stretching = 0`` the largest stable gain is 143 at 24³ and 311 at 32³
+(a low-q stretching limit near dt ≈ 7e-4); with 0.1 every gain tried up to 61440 is stable
+at 24³ and 32³ (dt then CFL-limited). ``bench/stabilised.py`` compares the two schemes.
+
 The geometry and forces of step 1 are evaluated on the bounding box of the membrane band
 |φ| ≤ ε|∇φ| grown by ``BOX_MARGIN`` = 4 cells and scattered into the full array
 (:class:`BandGeometry`): the result is the full-grid one to round-off (it is bit-identical in
@@ -74,7 +113,7 @@ from vesiflow.grid import Grid
 from vesiflow.params import Params
 
 __all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
-           "membrane_force", "time_step_limits"]
+           "membrane_force", "stabiliser_coefficients", "time_step_limits"]
 
 #: Measured explicit stability constants (see the module docstring and bench/dt_limits.py).
 C_BENDING = 0.5
@@ -89,6 +128,8 @@ BOX_MARGIN = 4
 #: scattered back. BOX_MARGIN − EDGE_CELLS = 1 cell around the band is scattered, the support of
 #: the variational elastic force (Dᵀ spreads the band by one cell).
 EDGE_CELLS = 3
+#: At most this many CFL retries of one adaptive step (each divides dt by ≥ 1/dt_safety).
+MAX_REJECTIONS = 8
 
 
 @dataclass
@@ -107,13 +148,32 @@ class State:
 
 
 def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0) -> dict:
-    """The explicit limits ``{"bending", "stretching", "cfl"}`` (before ``dt_safety``)."""
+    """The time-step limits (before ``dt_safety``).
+
+    ``time_stepping="explicit"``: ``{"bending", "stretching", "cfl"}`` of the module docstring;
+    ``"stabilised"``: ``{"stabilised", "cfl"}`` with ``stabilised = dt_gain · dt_bending``
+    (the stabiliser lifts both membrane limits, see :func:`stabiliser_coefficients`).
+    """
     h = grid.dx
+    bending = C_BENDING * h ** 3 * params.Wc / params.alpha
+    cfl = params.cfl * h / max_speed if max_speed > 0 else math.inf
+    if params.time_stepping == "stabilised":
+        return {"stabilised": params.dt_gain * bending, "cfl": cfl}
     return {
-        "bending": C_BENDING * h ** 3 * params.Wc / params.alpha,
+        "bending": bending,
         "stretching": C_STRETCHING * h * params.We / params.lam if params.lam > 0 else math.inf,
-        "cfl": params.cfl * h / max_speed if max_speed > 0 else math.inf,
+        "cfl": cfl,
     }
+
+
+def stabiliser_coefficients(params: Params) -> tuple[float, float]:
+    """``(s5, s3)`` of the implicit stabilising term of the fluid step
+    (:class:`~vesiflow.fluid.FluidSolver`): ``s5 = stabiliser_bending · α/Wc``,
+    ``s3 = stabiliser_stretching · λ/We``; ``(0, 0)`` for the explicit scheme."""
+    if params.time_stepping != "stabilised":
+        return 0.0, 0.0
+    s3 = params.stabiliser_stretching * params.lam / params.We
+    return params.stabiliser_bending * params.alpha / params.Wc, s3
 
 
 # =====================================================================================
@@ -217,8 +277,14 @@ class BandGeometry:
             if reference_area is None:
                 raise ValueError("area_constraint needs the reference area S0")
             s = self.area_estimate()
-            total -= (p.area_constraint * (s / reference_area - 1.0)) * (geo.H * geo.delta_field) * geo.n
+            total -= (p.area_constraint * (s / reference_area - 1.0)) * self.area_gradient()
         return total
+
+    def area_gradient(self) -> np.ndarray:
+        """``H δ_ε n`` on the box, ``(3, *box_shape)``: the shape gradient of the area
+        (dS/dt = ∫ H u·n ds), the direction of the area-constraint force."""
+        geo = self.geometry
+        return (geo.H * geo.delta_field) * geo.n
 
     def scatter(self, box_field: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """The full-grid field that is ``box_field`` on the exact part of the box and 0 elsewhere."""
@@ -273,13 +339,17 @@ class Stepper:
                  reference_area: float | None = None, box: bool = True, timings: dict | None = None):
         self.grid = grid
         self.params = params
-        self.fluid = fluid.FluidSolver(grid, params.Re, boundary=params.boundary, threads=threads)
+        self.fluid = fluid.FluidSolver(grid, params.Re, boundary=params.boundary, threads=threads,
+                                       stabiliser=stabiliser_coefficients(params))
         self.periodic = params.boundary == "periodic"
         self.reference_area = reference_area
         self.box = box
         self.timings = timings
         self.last_geometry: BandGeometry | None = None
         self.last_force: np.ndarray | None = None
+        self.last_dt: float | None = None
+        #: steps shortened by the CFL rejection rule (stabilised, adaptive dt)
+        self.rejections = 0
         self._cache: tuple | None = None
 
     def initial_state(self, phi: np.ndarray) -> State:
@@ -309,19 +379,22 @@ class Stepper:
         return self.params.dt_safety * min(time_step_limits(self.grid, self.params, speed).values())
 
     def dt_bound(self) -> float:
-        """``dt_safety · min(dt_bending, dt_stretching)``: the largest fixed dt accepted."""
+        """``dt_safety ·`` the membrane limit (explicit: ``min(dt_bending, dt_stretching)``;
+        stabilised: ``dt_gain · dt_bending``): the largest fixed dt accepted."""
         lim = time_step_limits(self.grid, self.params)
-        return self.params.dt_safety * min(lim["bending"], lim["stretching"])
+        lim.pop("cfl")
+        return self.params.dt_safety * min(lim.values())
 
     def check_dt(self, dt: float) -> None:
         """Refuse a fixed ``dt`` above the membrane stability limit, naming the limit."""
         lim = time_step_limits(self.grid, self.params)
+        lim.pop("cfl")
         bound = self.dt_bound()
         if dt > bound:
+            parts = ", ".join(f"{k} {v:.3e}" for k, v in lim.items())
             raise ValueError(
-                f"dt = {dt:.3e} exceeds the explicit stability limit {bound:.3e} "
-                f"(dt_safety {self.params.dt_safety} x min(bending {lim['bending']:.3e}, "
-                f"stretching {lim['stretching']:.3e})) for N = {self.grid.shape}")
+                f"dt = {dt:.3e} exceeds the {self.params.time_stepping} stability limit {bound:.3e} "
+                f"(dt_safety {self.params.dt_safety} x min({parts})) for N = {self.grid.shape}")
 
     def _lap(self, name: str, t0: float) -> float:
         t1 = _time.perf_counter()
@@ -329,14 +402,57 @@ class Stepper:
             self.timings[name] = self.timings.get(name, 0.0) + (t1 - t0)
         return t1
 
-    def step(self, state: State, dt: float) -> State:
-        """One step of size ``dt``; returns the new state (the old arrays are not modified)."""
+    def _fluid_step(self, state, geo, force, dt):
+        """``(uⁿ⁺¹, pⁿ⁺¹)`` of the fluid step; stabilised with an area constraint, the constraint
+        is taken implicitly (see the module docstring): a rank-one correction along the
+        response ``w`` to the area gradient ``g = H δ n``."""
+        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        kappa = self.params.area_constraint
+        if self.params.time_stepping != "stabilised" or kappa <= 0:
+            return u, p
+        g = geo.scatter(geo.area_gradient())
+        w, pw = self.fluid.step(self.fluid.zeros_velocity(), g, dt, p=np.zeros(self.grid.shape))
+        self.fluid.pressure = p
+        gf = fluid.centers_to_faces(g, self.params.boundary)
+        g_u = sum(float(np.vdot(a, b)) for a, b in zip(gf, u))
+        g_w = sum(float(np.vdot(a, b)) for a, b in zip(gf, w))
+        c = kappa * dt * self.grid.cell_volume / self.reference_area
+        x = c * g_u / (1.0 + c * g_w)          # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
+        u = tuple(a - x * b for a, b in zip(u, w))
+        p = p - x * pw
+        self.fluid.pressure = p
+        return u, p
+
+    def _cfl_rejection(self, state, geo, force, dt, u, p):
+        """Redo the fluid step with a smaller dt while ``dt · max|uⁿ⁺¹| > cfl · Δx`` (the
+        velocity that transports φ, not the old one that chose dt); the forces depend on φⁿ
+        only, so a retry costs one fluid step. Returns the accepted ``(dt, u, p)``."""
+        h = self.grid.dx
+        for _ in range(MAX_REJECTIONS):
+            speed = float(max(np.abs(c).max() for c in u))
+            if not math.isfinite(speed) or dt * speed <= self.params.cfl * h * (1 + 1e-12):
+                break
+            dt = self.params.dt_safety * self.params.cfl * h / speed
+            self.rejections += 1
+            u, p = self._fluid_step(state, geo, force, dt)
+        return dt, u, p
+
+    def step(self, state: State, dt: float, adaptive: bool | None = None) -> State:
+        """One step of size at most ``dt``; returns the new state (the old arrays are not
+        modified). ``adaptive`` (default: stabilised stepping without a fixed ``params.dt``):
+        reject and shorten the step until it satisfies the CFL condition with the new velocity
+        (:meth:`_cfl_rejection`). The step taken is ``new.t − state.t`` (also :attr:`last_dt`)."""
         t0 = _time.perf_counter()
         geo = self.geometry(state)
         force = geo.scatter(geo.box_force(self.reference_area))
         self.last_geometry, self.last_force = geo, force
         t0 = self._lap("forces", t0)
-        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        u, p = self._fluid_step(state, geo, force, dt)
+        if adaptive is None:
+            adaptive = self.params.time_stepping == "stabilised" and self.params.dt is None
+        if adaptive:
+            dt, u, p = self._cfl_rejection(state, geo, force, dt, u, p)
+        self.last_dt = dt
         t0 = self._lap("fluid", t0)
         v = fluid.faces_to_centers(u)
         phi = transport.advect(state.phi, v, self.grid, dt, self.params.transport_scheme, periodic=self.periodic)

@@ -94,8 +94,16 @@ properties:
         description: velocity boundary condition
         enum: [wall, periodic]
       time_stepping:
-        description: membrane-force time stepping
-        enum: [explicit]
+        description: membrane-force time stepping (explicit = the paper's scheme; stabilised = implicit stabiliser, large dt)
+        enum: [explicit, stabilised]
+      stabiliser_bending:
+        description: bending stabiliser coefficient (s5 = value * alpha / Wc); stabilised stepping only
+        type: number
+        minimum: 0.0
+      stabiliser_stretching:
+        description: stretching stabiliser coefficient (s3 = value * lam / We); stabilised stepping only
+        type: number
+        minimum: 0.0
       area_constraint:
         description: stiffness of the optional global area constraint (0 = off)
         type: number
@@ -113,6 +121,10 @@ properties:
         description: fixed time step (omit for the largest stable step)
         type: number
         exclusiveMinimum: 0.0
+      dt_gain:
+        description: stabilised stepping only - the step limit is dt_gain times the explicit bending limit (before the CFL)
+        type: number
+        minimum: 1.0
       dt_safety:
         description: safety factor on the stability limits
         type: number
