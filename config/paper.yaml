@@ -2,8 +2,8 @@
 # a = b = 0.35, c = 0.1 (exact tau = 0.643527, quoted 0.6) and the dumbbell alpha = 0.22,
 # w = 0.13, r = 0.18 (exact tau = 0.765277, quoted 0.77).
 #   snakemake -j2 --configfile config/paper.yaml --directory paper    (outputs under paper/results/)
-# With explicit membrane forces the stable step at 64^3 is ~2e-6: t_end = 0.02 here is ~1e4
-# steps per case; the paper's t = 4.5 would take ~2e6 steps (days on two cores).
+# Stabilised time steps (README, "Time stepping"): to the paper's t = 4.5 in ~15.7k steps per
+# case (explicit membrane forces would need dt ~ 2.9e-7, ~1.6e7 steps).
 grid:
   n: 64
 sweep:            # empty lists replace the default config's families (it is always read first)
@@ -16,7 +16,9 @@ model:
   Re: 0.01
   We: 1.0e-4
   Wc: 0.3
+  time_stepping: stabilised
 run:
-  t_end: 0.02
+  t_end: 4.5
+  dt_gain: 1000        # dt = 2.9e-4 at 64^3 (1000x the explicit bending limit), 15.7k steps
   diagnostics_every: 50
-  output_interval: 0.005
+  output_interval: 0.5

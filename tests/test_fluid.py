@@ -594,3 +594,64 @@ def test_threads_and_timings(rng):
     assert set(timings) == {"rhs", "helmholtz", "divergence", "poisson", "correction"}
     assert all(v >= 0.0 for v in timings.values())
     assert F.FluidSolver(g, planner_effort="FFTW_ESTIMATE").threads == _r2r.default_threads()
+
+
+# ----------------------------------------------------------------- stabiliser
+@pytest.mark.parametrize("component", [0, 1, 2])
+def test_stabilised_helmholtz_eigenmode(component):
+    """With the stabilising term, a discrete eigenmode (eigenvalue λ of −Δ_h) is divided by
+    exactly α + λ + λ^{3/2}(c3 + c5 λ): the fractional powers act mode by mode."""
+    g = Grid((16, 12, 20), upper=(1.0, 0.75, 1.2))
+    s = solver(g)
+    alpha, c5, c3 = 300.0, 2e-6, 3e-4
+    ks = (3, 2, 5)
+    lam = 0.0
+    mode = np.ones(())
+    for b in range(3):
+        n, h = g.shape[b], g.spacing[b]
+        idx = np.arange(n + 1) if b == component else np.arange(n) + 0.5
+        shape = [1, 1, 1]
+        shape[b] = idx.size
+        mode = mode * np.sin(PI * ks[b] * idx / n).reshape(shape)
+        lam += 4.0 * math.sin(PI * ks[b] / (2 * n)) ** 2 / h**2
+    new = s.solve_helmholtz(mode, alpha, component, c5=c5, c3=c3)
+    factor = 1.0 / (alpha + lam + lam**1.5 * (c3 + c5 * lam))
+    assert np.abs(new - factor * mode).max() < 1e-12 * factor * np.abs(mode).max()
+    # no stabiliser: the plain Helmholtz solve, bit for bit
+    assert np.array_equal(s.solve_helmholtz(mode, alpha, component, c5=0.0, c3=0.0),
+                          s.solve_helmholtz(mode, alpha, component))
+
+
+def test_periodic_shear_mode_stabilised_decay():
+    """u_x = sin(2π y) under the stabilised step decays by exactly
+    1/(1 + dt (λ + dt (s5 λ^{5/2} + s3 λ^{3/2}))/Re) per step, for any dt."""
+    n, Re = 16, 0.01
+    g = Grid(n)
+    s5, s3 = 1.5, 40.0
+    s = F.FluidSolver(g, Re=Re, boundary="periodic", stabiliser=(s5, s3), threads=1)
+    u0 = sample_faces(g, lambda x, y, z: np.array([np.sin(2 * PI * y), 0 * x, 0 * x]), "periodic")
+    lam = 4.0 * math.sin(PI / n) ** 2 / g.spacing[1] ** 2
+    u = u0
+    for dt in (1e-5, 1e-3, 0.1):
+        u, p = s.step(u, None, dt)
+        u0 = tuple(c / (1.0 + dt * (lam + dt * (s5 * lam**2.5 + s3 * lam**1.5)) / Re) for c in u0)
+        assert diff_faces(u, u0) < 1e-12
+        assert np.abs(p).max() < 1e-10
+
+
+def test_zero_stabiliser_is_the_plain_step(rng):
+    g = Grid(12)
+    u = tuple(rng.standard_normal(sh) for sh in F.face_shapes(g))
+    f = rng.standard_normal((3, 12, 12, 12))
+    kw = dict(Re=0.01, threads=1, planner_effort="FFTW_ESTIMATE")
+    a = F.FluidSolver(g, **kw).step(u, f, 1e-4, p=np.zeros(g.shape))
+    b = F.FluidSolver(g, stabiliser=(0.0, 0.0), **kw).step(u, f, 1e-4, p=np.zeros(g.shape))
+    assert all(np.array_equal(x, y) for x, y in zip(a[0], b[0])) and np.array_equal(a[1], b[1])
+
+
+@pytest.mark.parametrize("bad", [(-1.0, 0.0), (0.0, float("nan")), (1.0,), "ab", None])
+def test_bad_stabiliser(bad):
+    with pytest.raises(ValueError, match="stabiliser"):
+        F.FluidSolver(Grid(8), stabiliser=bad)
+    with pytest.raises(ValueError, match="c5"):
+        solver(Grid(8)).solve_helmholtz(np.zeros((9, 8, 8)), 1.0, 0, c5=-1.0)

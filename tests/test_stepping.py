@@ -2,6 +2,7 @@
 constraint, a sphere at rest (tiny grids; the long runs are marked slow)."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -151,3 +152,115 @@ def test_sphere_at_rest_long_run_n32():
     u = ds.max_velocity.values
     assert u.max() < 1.5 and u[-1] < 5e-3
     assert abs(float(ds.area_drift[-1])) < 1e-4 and abs(float(ds.volume_drift[-1])) < 3e-5
+
+
+# --------------------------------------------------------------------- stabilised scheme
+def _thin_prolate(n):
+    """The τ = 0.9, R0 = 0.2 prolate of bench/dt_limits.py (below 6 cells across at n < 32:
+    the thinness warning is expected and silenced)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return _prolate(n)
+
+
+def _run_fixed(params, n=16, dt=None, steps=80):
+    """``steps`` steps of a fixed dt from the relaxing prolate; returns (blew_up, energies, stepper)."""
+    grid = Grid(n)
+    phi = _thin_prolate(n)
+    st = stepping.Stepper(grid, params, threads=1)
+    s = st.initial_state(phi)
+    energies = [diagnostics.measure(st, s, dt)["total_energy"]]
+    with np.errstate(all="ignore"):
+        for k in range(steps):
+            try:
+                s = st.step(s, dt, adaptive=False)
+            except ValueError:                       # a non-finite r0 refused
+                return True, energies, st
+            speed = max(float(np.abs(c).max()) for c in s.u)
+            if not math.isfinite(speed) or speed > 1e4:
+                return True, energies, st
+            if k % 5 == 4:
+                energies.append(diagnostics.measure(st, s, dt)["total_energy"])
+    return False, np.array(energies), st
+
+
+def test_stabilised_is_stable_where_explicit_blows_up():
+    """At 20x the explicit bound (dt = 2.2e-4 at 16³, measured explicit limit 0.61 Δx³Wc/α ≈
+    4.4e-5) the explicit scheme blows up, the stabilised one relaxes with the energy falling
+    at every record (measured: largest relative change between records −2e-4; tolerance 1e-6)."""
+    dt = 20 * stepping.Stepper(Grid(16), Params()).dt_bound()
+    blew_up, _, _ = _run_fixed(Params(), dt=dt, steps=80)
+    assert blew_up
+    blew_up, e, _ = _run_fixed(Params(time_stepping="stabilised"), dt=dt, steps=80)
+    assert not blew_up
+    assert np.all(np.diff(e) <= 1e-6 * e[:-1]), (np.diff(e) / e[:-1]).max()
+    assert e[-1] < 0.9 * e[0]
+
+
+def test_stabilised_limits_and_dt_check():
+    grid = Grid(32)
+    p = Params(time_stepping="stabilised", dt_gain=250.0)
+    lim = stepping.time_step_limits(grid, p)
+    assert set(lim) == {"stabilised", "cfl"}
+    assert lim["stabilised"] == pytest.approx(250.0 * stepping.C_BENDING * grid.dx ** 3 * p.Wc / p.alpha)
+    st = stepping.Stepper(grid, p, threads=1)
+    assert st.dt_bound() == pytest.approx(p.dt_safety * lim["stabilised"])
+    assert st.fluid.stabiliser == pytest.approx((0.3 / 0.3, 0.1 / 1e-4))
+    st.check_dt(st.dt_bound())
+    with pytest.raises(ValueError, match=r"stabilised stability limit .*stabilised"):
+        st.check_dt(1.01 * st.dt_bound())
+    assert stepping.Stepper(grid, Params(), threads=1).fluid.stabiliser == (0.0, 0.0)
+
+
+def test_cfl_rejection_bounds_the_step_by_the_new_velocity():
+    """From rest the old velocity sets no CFL limit; the first adaptive step is redone until
+    dt · max|uⁿ⁺¹| ≤ cfl Δx."""
+    grid = Grid(16)
+    # without stabiliser coefficients the velocity from rest does not depend on dt (Stokes)
+    p = Params(time_stepping="stabilised", dt_gain=1e4, stabiliser_bending=0.0, stabiliser_stretching=0.0)
+    phi = _thin_prolate(16)
+    st = stepping.Stepper(grid, p, threads=1)
+    s = st.initial_state(phi)
+    dt0 = st.stable_dt(s)
+    new = st.step(s, dt0)
+    speed = max(float(np.abs(c).max()) for c in new.u)
+    assert st.rejections >= 1
+    assert new.t - s.t == st.last_dt < dt0
+    assert st.last_dt * speed <= p.cfl * grid.dx * (1 + 1e-9)
+
+
+def test_stabilised_implicit_area_constraint_holds_the_area():
+    """κ = 1e6 taken implicitly at 100x the explicit dt (adaptive): stable, area held.
+    Measured (N = 20, to t = 0.01, 11 steps of 9.4e-4): area drift −4.6e-4 (largest −6.4e-4),
+    max|u| 3.09 → 0.55 over the steps of full length, total energy 192.68 → 190.47 (minimum) →
+    190.66 (the slow rise after the minimum, see bench/stabilised.py)."""
+    grid = Grid(20)
+    phi = _thin_prolate(20)
+    ds = simulate(phi, grid, dict(t_end=0.01, time_stepping="stabilised", area_constraint=1e6,
+                                  diagnostics_every=1, checkpoint_every_seconds=None))
+    assert float(ds.dt.median()) > 50 * stepping.Stepper(grid, Params()).dt_bound()
+    assert float(np.abs(ds.area_drift).max()) < 1.5e-3
+    assert float(ds.max_velocity[-2]) < 0.25 * float(ds.max_velocity.max())
+    assert float(ds.total_energy[-1]) < 0.995 * float(ds.total_energy[0])
+
+
+@pytest.mark.slow
+def test_stabilised_and_explicit_equilibria_agree():
+    """Same physics (bench/stabilised.py --quick): prolate τ = 0.9 at 24³ with κ = 1e6 to
+    t = 0.006; the equilibrium of each run is its record of least total energy. Measured:
+    dt ratio 100, e 1.163418 (explicit) vs 1.158093 (rel. 4.6e-3), τ 0.901984 vs 0.902394
+    (4.5e-4). Targets of issue 7: e within 0.5 %, τ within 0.2 %."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+    import stabilised as bench
+
+    grid = Grid(24)
+    phi = _thin_prolate(24)
+    common = dict(t_end=0.006, area_constraint=1e6)
+    ex = bench.run(grid, phi, **common)
+    st = bench.run(grid, phi, time_stepping="stabilised", **common)
+    assert st["dt"] / ex["dt"] > 50
+    assert abs(st["e_min"] / ex["e_min"] - 1) < 5e-3
+    assert abs(st["tau_min"] / ex["tau_min"] - 1) < 2e-3

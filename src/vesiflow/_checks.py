@@ -25,3 +25,11 @@ def positive_finite(name: str, value) -> float:
     if not (math.isfinite(v) and v > 0.0):
         raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     return v
+
+
+def nonnegative_finite(name: str, value) -> float:
+    """``value`` as a float; ValueError unless it is finite and ≥ 0."""
+    v = finite(name, value) if not isinstance(value, bool) else None
+    if v is None or v < 0.0:
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    return v

@@ -111,7 +111,7 @@ import pyfftw  # noqa: E402
 from numba import njit, prange  # noqa: E402
 
 from vesiflow import _r2r  # noqa: E402
-from vesiflow._checks import positive_finite  # noqa: E402
+from vesiflow._checks import nonnegative_finite, positive_finite  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
 
 __all__ = [
@@ -675,13 +675,10 @@ class FluidSolver:
     @stabiliser.setter
     def stabiliser(self, value) -> None:
         try:
-            s5, s3 = (float(v) for v in value)
+            s5, s3 = value
         except (TypeError, ValueError):
             raise ValueError(f"stabiliser must be a pair (s5, s3) of numbers >= 0, got {value!r}") from None
-        for name, v in (("stabiliser[0] (s5)", s5), ("stabiliser[1] (s3)", s3)):
-            if not math.isfinite(v) or v < 0.0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        self._stabiliser = (s5, s3)
+        self._stabiliser = (nonnegative_finite("stabiliser[0] (s5)", s5), nonnegative_finite("stabiliser[1] (s3)", s3))
 
     @property
     def Re(self) -> float:
@@ -805,23 +802,15 @@ class FluidSolver:
     def _helmholtz_inplace(self, alpha, c5=0.0, c3=0.0):
         """Each velocity buffer ← ``(α − Δ_h + c5 (−Δ_h)^{5/2} + c3 (−Δ_h)^{3/2})⁻¹`` of itself
         (interior faces); ``c5 = c3 = 0`` is the plain Helmholtz solve."""
-        stab = c5 != 0.0 or c3 != 0.0
-
-        def scale(arr, eig, offsets):
-            if stab:
-                _scale_sep_stabilised(arr, *eig, alpha, c5, c3, 1.0 / self._norm, *offsets)
-            else:
-                _scale_sep(arr, *eig, alpha, 1.0 / self._norm, *offsets)
-
         if self.boundary == "wall":
             for a in range(3):
                 self.plans[f"helmholtz_fwd_{'xyz'[a]}"].execute()
-                scale(self._buf[a], self._eig[a], self._offsets[a])
+                self._scale(self._buf[a], self._eig[a], self._offsets[a], alpha, c5, c3)
                 self.plans[f"helmholtz_inv_{'xyz'[a]}"].execute()
         else:
             self.plans["helmholtz_fwd"].execute()
             for a in range(3):
-                scale(self._vhat[a], self._peig, (0, 0, 0))
+                self._scale(self._vhat[a], self._peig, (0, 0, 0), alpha, c5, c3)
             self.plans["helmholtz_inv"].execute()
 
     def solve_poisson(self, rhs) -> np.ndarray:
@@ -836,8 +825,10 @@ class FluidSolver:
             self._poisson_inplace()
         return self._pbuf.copy()
 
-    def solve_helmholtz(self, rhs, alpha: float, component: int) -> np.ndarray:
-        """Solve ``(α − Δ_h) u = rhs`` for one velocity component (see :func:`vector_laplacian`).
+    def solve_helmholtz(self, rhs, alpha: float, component: int, *, c5: float = 0.0, c3: float = 0.0) -> np.ndarray:
+        """Solve ``(α − Δ_h + c5 (−Δ_h)^{5/2} + c3 (−Δ_h)^{3/2}) u = rhs`` for one velocity
+        component (see :func:`vector_laplacian`; ``c5``, ``c3`` ≥ 0: the stabilising term of a
+        step, ``dt · stabiliser``, default 0).
 
         ``rhs``: face array of that component (shape ``face_shapes[component]``; wall-face
         values ignored). Returns a new face array (walls 0). ``α = Re/dt`` in a step;
@@ -855,23 +846,28 @@ class FluidSolver:
         rhs = np.asarray(rhs, dtype=np.float64)
         if rhs.shape != self.face_shapes[component]:
             raise ValueError(f"rhs must have shape {self.face_shapes[component]}, got {rhs.shape}")
+        c5, c3 = nonnegative_finite("c5", c5), nonnegative_finite("c3", c3)
         with self._numba_threads():
-            return self._solve_helmholtz(rhs, alpha, component)
+            return self._solve_helmholtz(rhs, alpha, component, c5, c3)
 
-    def _solve_helmholtz(self, rhs, alpha, component):
+    def _scale(self, arr, eig, offsets, alpha, c5, c3):
+        """``arr`` (a transformed buffer) ← itself over the symbol of the Helmholtz operator."""
+        if c5 != 0.0 or c3 != 0.0:
+            _scale_sep_stabilised(arr, *eig, alpha, c5, c3, 1.0 / self._norm, *offsets)
+        else:
+            _scale_sep(arr, *eig, alpha, 1.0 / self._norm, *offsets)
+
+    def _solve_helmholtz(self, rhs, alpha, component, c5=0.0, c3=0.0):
         if self.boundary == "wall":
             view = self._view[component]
             view[...] = rhs[_sl(component, _INNER)]
             self.plans[f"helmholtz_fwd_{'xyz'[component]}"].execute()
-            lx, ly, lz = self._eig[component]
-            _scale_sep(self._buf[component], lx, ly, lz, alpha, 1.0 / self._norm,
-                       *self._offsets[component])
+            self._scale(self._buf[component], self._eig[component], self._offsets[component], alpha, c5, c3)
             self.plans[f"helmholtz_inv_{'xyz'[component]}"].execute()
             return self._buf[component].copy()
         self._pbuf[...] = rhs
         self.plans["poisson_fwd"].execute()
-        lx, ly, lz = self._peig
-        _scale_sep(self._phat, lx, ly, lz, alpha, 1.0 / self._norm, 0, 0, 0)
+        self._scale(self._phat, self._peig, (0, 0, 0), alpha, c5, c3)
         self.plans["poisson_inv"].execute()
         return self._pbuf.copy()
 
