@@ -50,6 +50,22 @@ def diff_faces(u, v):
     return max(float(np.abs(a - b).max()) for a, b in zip(u, v))
 
 
+def discrete_eigenmode(grid, component, ks):
+    """A discrete eigenmode of −Δ_h for a velocity component and its eigenvalue λ:
+    sin(π k i / n) on the faces along its own axis (DST-I), sin(π k (j + 1/2) / n) at the cell
+    centres along the others (DST-II)."""
+    lam = 0.0
+    mode = np.ones(())
+    for b in range(3):
+        n, h = grid.shape[b], grid.spacing[b]
+        idx = np.arange(n + 1) if b == component else np.arange(n) + 0.5
+        shape = [1, 1, 1]
+        shape[b] = idx.size
+        mode = mode * np.sin(PI * ks[b] * idx / n).reshape(shape)
+        lam += 4.0 * math.sin(PI * ks[b] / (2 * n)) ** 2 / h**2
+    return mode, lam
+
+
 def rates(errors):
     return [math.log2(e0 / e1) for e0, e1 in zip(errors[:-1], errors[1:])]
 
@@ -266,16 +282,7 @@ def test_helmholtz_discrete_exact_and_sine_mode_decay(component, rng):
 
     # discrete eigenmode: sin(π k i / n) on the faces along its own axis (DST-I),
     # sin(π k (j + 1/2) / n) at the cell centres along the others (DST-II)
-    ks = (3, 2, 5)
-    lam = 0.0
-    mode = np.ones(())
-    for b in range(3):
-        n, h = g.shape[b], g.spacing[b]
-        idx = np.arange(n + 1) if b == component else np.arange(n) + 0.5
-        shape = [1, 1, 1]
-        shape[b] = idx.size
-        mode = mode * np.sin(PI * ks[b] * idx / n).reshape(shape)
-        lam += 4.0 * math.sin(PI * ks[b] / (2 * n)) ** 2 / h**2
+    mode, lam = discrete_eigenmode(g, component, ks=(3, 2, 5))
     new = s.solve_helmholtz(alpha * mode, alpha, component)
     factor = 1.0 / (1.0 + dt * lam / Re)
     assert np.abs(new - factor * mode).max() < 1e-12 * np.abs(mode).max()
@@ -604,16 +611,7 @@ def test_stabilised_helmholtz_eigenmode(component):
     g = Grid((16, 12, 20), upper=(1.0, 0.75, 1.2))
     s = solver(g)
     alpha, c5, c3 = 300.0, 2e-6, 3e-4
-    ks = (3, 2, 5)
-    lam = 0.0
-    mode = np.ones(())
-    for b in range(3):
-        n, h = g.shape[b], g.spacing[b]
-        idx = np.arange(n + 1) if b == component else np.arange(n) + 0.5
-        shape = [1, 1, 1]
-        shape[b] = idx.size
-        mode = mode * np.sin(PI * ks[b] * idx / n).reshape(shape)
-        lam += 4.0 * math.sin(PI * ks[b] / (2 * n)) ** 2 / h**2
+    mode, lam = discrete_eigenmode(g, component, ks=(3, 2, 5))
     new = s.solve_helmholtz(mode, alpha, component, c5=c5, c3=c3)
     factor = 1.0 / (alpha + lam + lam**1.5 * (c3 + c5 * lam))
     assert np.abs(new - factor * mode).max() < 1e-12 * factor * np.abs(mode).max()
