@@ -165,3 +165,37 @@ def test_tau_helper_and_bad_input():
         integrals.area(phi, grid, eps=0.0)
     with pytest.raises(ValueError, match="delta form"):
         integrals.area(phi, grid, form="gaussian")
+
+
+def _sphere_with_ghost_band(grid):
+    """A sphere's signed distance, and the same φ with a steep positive valley (0.004 + 4|z − 0.87|)
+    beyond 6 cells from the sphere's top: φ/|∇φ| < ε there without any zero crossing, as when the
+    flow squeezes the far-field level sets of a run without redistancing."""
+    clean = sphere_phi(grid, 0.2, center=grid.center)
+    Z = grid.mesh()[2]
+    return clean, np.minimum(clean, 0.004 + 4.0 * np.abs(Z - 0.87))
+
+
+@pytest.mark.parametrize("form", regularization.DELTA_FORMS)
+def test_no_ghost_membrane_away_from_the_zero_set(form):
+    grid = Grid(32)
+    clean, ghost = _sphere_with_ghost_band(grid)
+    eps = 1.5 * grid.dx
+    assert np.all(ghost > 0) == np.all(clean > 0)  # the valley adds no zero crossing
+    assert np.sum(np.abs(ghost) < eps) > np.sum(np.abs(clean) < eps)  # ... but cells with |φ| < ε
+    np.testing.assert_array_equal(regularization.delta(ghost, grid, form=form),
+                                  regularization.delta(clean, grid, form=form))
+    np.testing.assert_array_equal(regularization.heaviside(ghost, grid, form=form),
+                                  regularization.heaviside(clean, grid, form=form))
+    assert integrals.area(ghost, grid, form=form) == integrals.area(clean, grid, form=form)
+
+
+def test_near_interface_reach():
+    """Cells within INTERFACE_REACH_CELLS of a sign change (per axis) and no others."""
+    phi = np.ones((20, 20, 20))
+    phi[10, 10, 10] = -1.0
+    near = regularization.near_interface(phi)
+    r = regularization.INTERFACE_REACH_CELLS
+    idx = np.argwhere(near)
+    assert idx.min(axis=0).tolist() == [9 - r] * 3 and idx.max(axis=0).tolist() == [11 + r] * 3
+    assert not regularization.near_interface(np.ones((8, 8, 8))).any()

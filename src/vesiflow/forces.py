@@ -424,8 +424,8 @@ def _elastic_density(geo: MembraneGeometry, law: ElasticLaw, r0, derivatives: bo
     norm = geo.safe_norm
     s = norm / r0
     W = law.W(s)
+    q, _ = regularization.scaled_distance(geo.phi, geo.grid, eps, geo.delta_form, geo.norm)
     if geo.delta_form == "eq21":
-        q = geo.phi / eps
         zeta = regularization.cutoff(q) / eps                    # η = (1/ε) ζ(φ/ε)
         w = W * r0 * zeta
         if not derivatives:
@@ -434,7 +434,6 @@ def _elastic_density(geo: MembraneGeometry, law: ElasticLaw, r0, derivatives: bo
         w_phi = W * r0 * dzeta
         w_norm = law.dW(s) * zeta
     else:
-        q = geo.phi / (eps * norm)
         zeta = regularization.cutoff(q) / (eps * norm)           # η = (1/ε) ζ(φ/(|∇φ|ε)) / |∇φ|
         w = W * r0 * zeta
         if not derivatives:

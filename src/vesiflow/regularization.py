@@ -13,6 +13,14 @@ Both tend to the surface measure as ε → 0 and coincide when φ is a signed di
 The matching Heaviside is H_ε(s) = ∫_{-∞}^{s} ζ = ½(1 + s + sin(πs)/π) on [−1, 1], so that
 d/dφ H_ε(φ/ε) = (1/ε) ζ(φ/ε); the enclosed volume is ∫(1 − H_ε) dx.
 
+Support: both deltas (and H_ε) are restricted to the cells within
+:data:`INTERFACE_REACH_CELLS` cells of a sign change of φ (:func:`near_interface`). Without
+redistancing, the flow can squeeze the far-field level sets until φ/|∇φ| < ε somewhere with no
+zero crossing near: the renormalised formula then puts a "ghost membrane" there (measured in
+the paper's ellipsoid at 64³: ~60 cells with stretch |∇φ| ≈ 4.3, 17 cells from the vesicle,
+whose elastic energy made the total energy jump by 5 %). The true band lies within ε (1.5
+cells) of the zero set, well inside the reach, so the restriction changes nothing there.
+
 Why ε = 1.5 Δx: the Fourier transform of ζ, sin(ω)/ω · π²/(π² − ω²), vanishes at ω = 2πmε/Δx
 for every integer m ≠ 0 when ε/Δx is a half-integer, so the discrete sum Σ Δx (1/ε)ζ(x_j/ε)
 equals 1 exactly for any offset of a grid-aligned plane.
@@ -21,15 +29,20 @@ equals 1 exactly for any offset of a grid-aligned plane.
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 from vesiflow import levelset
 from vesiflow.grid import Grid
 
-__all__ = ["EPSILON_CELLS", "DELTA_FORMS", "epsilon", "cutoff", "cutoff_integral", "delta", "heaviside"]
+__all__ = ["EPSILON_CELLS", "INTERFACE_REACH_CELLS", "DELTA_FORMS", "epsilon", "cutoff", "cutoff_integral",
+           "near_interface", "scaled_distance", "delta", "heaviside"]
 
 #: Default half-width of the regularised delta in cells, ε = 1.5 Δx (§3.1).
 EPSILON_CELLS = 1.5
 DELTA_FORMS = ("renormalised", "eq21")
+
+#: The delta's support is cut to this many cells (per axis) around a sign change of φ.
+INTERFACE_REACH_CELLS = 4
 
 
 def epsilon(grid: Grid, eps: float | None = None) -> float:
@@ -61,13 +74,31 @@ def _check_form(form: str) -> str:
     return form
 
 
-def _scaled_distance(phi: np.ndarray, grid: Grid, eps: float, form: str, norm: np.ndarray | None):
-    """φ/ε (eq 21) or φ/(|∇φ| ε) (renormalised), and |∇φ|."""
+def near_interface(phi: np.ndarray, reach: int = INTERFACE_REACH_CELLS) -> np.ndarray:
+    """Cells within ``reach`` cells along every axis (a (2·reach+1)³ cube) of a sign change
+    of φ between two face neighbours, shape ``phi.shape``, boolean."""
+    inside = np.asarray(phi) < 0
+    change = np.zeros(inside.shape, dtype=np.uint8)
+    for axis in range(inside.ndim):
+        lo = [slice(None)] * inside.ndim
+        hi = [slice(None)] * inside.ndim
+        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+        d = inside[tuple(lo)] != inside[tuple(hi)]
+        change[tuple(lo)] |= d
+        change[tuple(hi)] |= d
+    return ndimage.maximum_filter(change, size=2 * reach + 1, mode="constant").astype(bool)
+
+
+def scaled_distance(phi: np.ndarray, grid: Grid, eps: float, form: str, norm: np.ndarray | None = None):
+    """``(s, |∇φ|)`` with s = φ/ε (eq 21) or φ/(|∇φ| ε) (renormalised) near the interface
+    (:func:`near_interface`) and ±2 (outside the cut-off's support) elsewhere."""
     if norm is None:
         norm = levelset.grad_norm(phi, grid)
     if form == "eq21":
-        return phi / eps, norm
-    return phi / (np.maximum(norm, levelset.GRAD_FLOOR) * eps), norm
+        s = phi / eps
+    else:
+        s = phi / (np.maximum(norm, levelset.GRAD_FLOOR) * eps)
+    return np.where(near_interface(phi), s, np.where(phi < 0, -2.0, 2.0)), norm
 
 
 def delta(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "renormalised",
@@ -78,7 +109,7 @@ def delta(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "re
     """
     phi = levelset._check_scalar(phi, grid)
     eps = epsilon(grid, eps)
-    s, norm = _scaled_distance(phi, grid, eps, _check_form(form), grad_norm)
+    s, norm = scaled_distance(phi, grid, eps, _check_form(form), grad_norm)
     zeta = cutoff(s) / eps
     return norm * zeta if form == "eq21" else zeta
 
@@ -88,5 +119,5 @@ def heaviside(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str =
     """Regularised Heaviside H_ε, 0 inside (φ < −ε), 1 outside, matching :func:`delta`."""
     phi = levelset._check_scalar(phi, grid)
     eps = epsilon(grid, eps)
-    s, _ = _scaled_distance(phi, grid, eps, _check_form(form), grad_norm)
+    s, _ = scaled_distance(phi, grid, eps, _check_form(form), grad_norm)
     return cutoff_integral(s)

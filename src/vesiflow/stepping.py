@@ -108,7 +108,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vesiflow import _stencils, fluid, forces, integrals, transport
+from vesiflow import _stencils, fluid, forces, integrals, regularization, transport
 from vesiflow.grid import Grid
 from vesiflow.params import Params
 
@@ -180,13 +180,15 @@ def stabiliser_coefficients(params: Params) -> tuple[float, float]:
 # the band box
 # =====================================================================================
 def band_mask(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renormalised") -> np.ndarray:
-    """Cells where δ_ε can be non-zero: |φ| ≤ ε|∇φ| (renormalised, |∇φ| by the same centred
-    stencil as the forces) or |φ| ≤ ε (eq21)."""
+    """Cells where δ_ε can be non-zero: near a sign change of φ
+    (:func:`vesiflow.regularization.near_interface`) and |φ| ≤ ε|∇φ| (renormalised, |∇φ| by
+    the same centred stencil as the forces) or |φ| ≤ ε (eq21)."""
+    near = regularization.near_interface(phi)
     if delta_form == "eq21":
-        return np.abs(phi) <= eps
+        return near & (np.abs(phi) <= eps)
     g = _stencils.gradient(phi, grid.spacing)
     norm = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
-    return np.abs(phi) <= eps * np.maximum(norm, 1e-12)
+    return near & (np.abs(phi) <= eps * np.maximum(norm, 1e-12))
 
 
 def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renormalised",
