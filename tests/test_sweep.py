@@ -45,6 +45,8 @@ def test_case_summary_matches_run(summaries):
     assert float(summ.energy_initial) == float(run.energy[0])
     np.testing.assert_array_equal(summ.phi_final, run.phi.isel(snapshot_time=-1))
     assert summ.phi_midplane.dims == ("x", "z") and summ.pressure_midplane.dims == ("x", "z")
+    assert str(summ.stop_reason.values) == run.attrs["stop_reason"] == "t_end"
+    assert float(summ.thickness_cells_final) == float(run.min_thickness_cells[-1]) > 2.0
 
 
 def test_sweep_dataset_orders_and_aligns_cases(summaries):
@@ -56,6 +58,7 @@ def test_sweep_dataset_orders_and_aligns_cases(summaries):
     np.testing.assert_allclose(sweep.energy.sel(case="prolate-tau0.900-n16").values[[0, -1]],
                                prolate.energy.values[[0, -1]], rtol=1e-12)
     np.testing.assert_array_equal(sweep.phi_final.sel(case="prolate-tau0.900-n16"), prolate.phi_final)
+    assert list(sweep.stop_reason.values) == ["t_end", "t_end"]
 
 
 def test_figures_from_the_sweep(summaries, tmp_path):

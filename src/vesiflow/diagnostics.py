@@ -2,7 +2,9 @@
 
 ``measure(stepper, state)`` returns one row: reduced bending energy, regularised bending and
 elastic energies, kinetic energy, area, volume, reduced volume, drifts from t = 0, max |u|,
-max |div u|, dt and the stretch range |∇φ|/r0 on the band. The model's energy law (§3.1, no
+max |div u|, dt, the stretch range |∇φ|/r0 on the band, and the resolution and topology of
+the membrane (:mod:`vesiflow.topology`: cells across the thinnest part and the narrowest gap,
+the Euler characteristic). The model's energy law (§3.1, no
 driving) is that ``total_energy = E_c/Wc + E_e/We (+ the area-constraint energy) + (Re/2)∫|u|²``
 never increases. The geometry is evaluated on the band box of :mod:`vesiflow.stepping`
 (identical to the full grid to round-off) and shared with the next step.
@@ -18,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vesiflow import fluid, integrals
+from vesiflow import fluid, integrals, topology
 
 __all__ = ["VARIABLES", "measure"]
 
@@ -40,6 +42,12 @@ VARIABLES = {
     "max_divergence": ("maximum |div u| of the MAC velocity", "1"),
     "min_stretch": ("minimum |grad phi| / r0 on the membrane band", "1"),
     "max_stretch": ("maximum |grad phi| / r0 on the membrane band", "1"),
+    "min_thickness_cells": ("thinnest part of the vesicle in grid cells: least diameter of the largest "
+                            "inscribed ball through a membrane point, over dx", "1"),
+    "min_gap_cells": ("narrowest gap of outside fluid between two sheets of the membrane in grid cells "
+                      "(inf when there is none, e.g. a convex vesicle)", "1"),
+    "euler_characteristic": ("Euler characteristic of the enclosed region phi < 0 (1: one vesicle of genus 0)",
+                             "1"),
     "dt": ("time step", "1"),
     "step": ("step number", "1"),
 }
@@ -82,6 +90,7 @@ def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
         e_area = 0.5 * params.area_constraint * s0 * (bg.area_estimate() / s0 - 1.0) ** 2
     band = geo.delta_field > 0
     stretch = geo.norm / (bg.r0 if bg.r0 is not None else 1.0)
+    samples = topology.surface_samples(state.phi, grid)
     return {
         "energy": en["willmore"] / (16 * np.pi),
         "bending_energy": en["bending"],
@@ -99,6 +108,9 @@ def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
         "max_divergence": float(np.abs(fluid.divergence(state.u, grid)).max()),
         "min_stretch": float(stretch[band].min()) if band.any() else np.nan,
         "max_stretch": float(stretch[band].max()) if band.any() else np.nan,
+        "min_thickness_cells": topology.min_thickness(state.phi, grid, samples) / grid.dx,
+        "min_gap_cells": topology.min_gap(state.phi, grid, samples) / grid.dx,
+        "euler_characteristic": topology.euler_characteristic(state.phi),
         "dt": float(dt),
         "step": int(state.step),
     }

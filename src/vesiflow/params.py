@@ -43,6 +43,7 @@ _RANGES = {
     "stabiliser_bending": (0.0, None, True, False),
     "stabiliser_stretching": (0.0, None, True, False),
     "dt_gain": (1.0, None, True, False),
+    "pinch_cells": (0.0, None, True, False),
 }
 
 
@@ -70,6 +71,11 @@ class Params:
     ``s3 = stabiliser_stretching · λ/We``, the area constraint is implicit, and
     ``dt = dt_safety · min(dt_gain · dt_bending, CFL)`` with a CFL rejection on uⁿ⁺¹. The
     three stabiliser fields are ignored by the explicit scheme.
+
+    ``pinch_cells``: the run stops (``stop_reason`` "pinch: …") when the thinnest part of the
+    vesicle or the narrowest gap between two of its sheets (:mod:`vesiflow.topology`) falls
+    below this many cells (0: never), and always when the Euler characteristic of the enclosed
+    region changes (the membrane punched through, pinched off or fused).
     """
 
     Re: float = 0.01
@@ -98,6 +104,7 @@ class Params:
     stabiliser_bending: float = 0.3
     stabiliser_stretching: float = 0.1
     dt_gain: float = 100.0
+    pinch_cells: float = 1.0
 
     def __post_init__(self):
         for f in fields(self):

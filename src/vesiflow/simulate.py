@@ -7,7 +7,10 @@ decide for themselves when to act; nothing is written inline.
 
 Stopping: at ``t_end``, after ``max_steps``, or, when ``equilibrium_tol`` is set, once the
 relative rate of change of the total energy over the last diagnostics interval,
-``|ΔE| / (E Δt)``, falls below it. A non-finite field or a velocity above
+``|ΔE| / (E Δt)``, falls below it; and when the membrane pinches (its thinnest part or a gap
+below ``pinch_cells`` cells) or changes topology (:meth:`DiagnosticsRecorder.topology_stop`):
+the run then ends normally with the message in ``stop_reason`` ("pinch: …" or
+"topology change: …") and a warning in the log. A non-finite field or a velocity above
 ``BLOWUP_VELOCITY`` stops the run with :class:`SimulationError` naming the step, the time
 and the offending diagnostic; so does a floating-point overflow or invalid operation inside a
 step (the step runs under ``np.errstate(over/invalid/divide="raise")``, whatever the caller's
@@ -139,6 +142,25 @@ class DiagnosticsRecorder(Observer):
         e0, e1 = self.rows[-2]["total_energy"], self.rows[-1]["total_energy"]
         dt = self.times[-1] - self.times[-2]
         return abs(e1 - e0) / (abs(e1) * dt) if dt > 0 and e1 != 0 else math.inf
+
+    def topology_stop(self, pinch_cells: float) -> str:
+        """Why the membrane can no longer be trusted, from the last record ("" if it can): the
+        Euler characteristic of the enclosed region changed since t = 0, or the thinnest
+        part or the narrowest gap is below ``pinch_cells`` cells."""
+        if not self.rows:
+            return ""
+        first, last, t = self.rows[0], self.rows[-1], self.times[-1]
+        where = f"at step {last['step']}, t = {t:.6g}"
+        if last["euler_characteristic"] != first["euler_characteristic"]:
+            return (f"topology change {where}: the Euler characteristic of the vesicle went from "
+                    f"{first['euler_characteristic']} to {last['euler_characteristic']} (punched through, "
+                    f"pinched off or fused); thinnest part {last['min_thickness_cells']:.2f} cells")
+        for name, what in (("min_thickness_cells", "thinnest part of the vesicle"),
+                           ("min_gap_cells", "narrowest gap between two sheets of the membrane")):
+            if last[name] < pinch_cells:
+                return (f"pinch {where}: the {what} is {last[name]:.2f} cells, below pinch_cells = "
+                        f"{pinch_cells:g}; refine the grid to follow it")
+        return ""
 
     def dataset(self) -> xr.Dataset:
         ds = xr.Dataset(coords={"time": ("time", np.asarray(self.times),
@@ -383,4 +405,10 @@ def _loop(stepper, state, params, watchers, diag, flag, saver):
                 and diag.relative_energy_rate() < params.equilibrium_tol):
             reason = "equilibrium"
             break
+        if state.step % params.diagnostics_every == 0:
+            message = diag.topology_stop(params.pinch_cells)
+            if message:
+                log.warning("stopping: %s", message)
+                reason = message
+                break
     return state, reason

@@ -60,9 +60,12 @@ _FINAL = {
     "area_drift_final": ("area_drift", -1, "relative area change over the run"),
     "volume_drift_final": ("volume_drift", -1, "relative volume change over the run"),
     "t_final": ("time", -1, "time reached"),
+    "thickness_cells_initial": ("min_thickness_cells", 0, "cells across the thinnest part of the vesicle at t = 0"),
+    "thickness_cells_final": ("min_thickness_cells", -1, "cells across the thinnest part of the vesicle at the end"),
 }
 #: diagnostics carried to the sweep on a common time axis
-SERIES = ("energy", "reduced_volume", "area_drift", "volume_drift", "kinetic_energy", "total_energy")
+SERIES = ("energy", "reduced_volume", "area_drift", "volume_drift", "kinetic_energy", "total_energy",
+          "min_thickness_cells")
 
 
 def _midplane(da: xr.DataArray) -> xr.DataArray:
@@ -80,6 +83,9 @@ def case_summary(run: str | Path | xr.Dataset) -> xr.Dataset:
         out[name] = ((), float(value), {"long_name": long_name, "units": "1"})
     for name in SERIES:
         out[name] = ds[name]
+    out["stop_reason"] = ((), str(ds.attrs.get("stop_reason", "")), {
+        "long_name": "why the run stopped (t_end, max_steps, equilibrium, pinch: ..., topology change: ...)",
+        "units": "1"})
     final = ds.isel(snapshot_time=-1).drop_vars("snapshot_time")
     out["phi_final"] = final.phi.astype(np.float32).assign_attrs(
         long_name="level set at the end of the run (membrane at phi = 0)", units="1")

@@ -159,6 +159,10 @@ properties:
         description: stop when |dE/dt|/E falls below this
         type: number
         exclusiveMinimum: 0.0
+      pinch_cells:
+        description: stop when the thinnest part of the vesicle or the narrowest gap between two sheets is below this many cells (0 = never); a change of topology always stops
+        type: number
+        minimum: 0.0
 required: [grid]
 anyOf:
   - required: [sweep]
