@@ -106,7 +106,10 @@ def paper_ellipsoid(n, t_end, gain, threads):
         r = ds.isel(time=k)
         print(f"  t={float(r.time):7.3f} e={float(r.energy):.5f} tau={float(r.reduced_volume):.5f} "
               f"area drift={float(r.area_drift):+.3e} volume drift={float(r.volume_drift):+.3e} "
-              f"max|u|={float(r.max_velocity):.3e}")
+              f"max|u|={float(r.max_velocity):.3e} thinnest={float(r.min_thickness_cells):.1f} cells")
+    rise = np.diff(ds.total_energy.values) / ds.total_energy.values[:-1]
+    print(f"  stop_reason: {ds.attrs['stop_reason']}; largest rise of the total energy between records "
+          f"{rise.max():+.2e}")
     print(f"N={n} wall_s={wall:.0f} steps={int(ds.step.values[-1])}")
 
 
