@@ -216,7 +216,7 @@ class MembraneGeometry:
     grad : ∇φ, ``(3, *shape)``; norm : |∇φ| (unfloored), ``shape``;
     n : n = ∇φ/|∇φ| (eq 3), ``(3, *shape)``; grad_n : [∇n]_ij = ∂_j n_i, ``(3, 3, *shape)``;
     H, G : mean and Gaussian curvature (eq 16), ``shape``;
-    delta_field : δ_ε of the chosen form, ``shape``.
+    delta_field : δ_ε of the chosen form, ``shape``; near : the cells where it may be non-zero.
 
     The discretisation is that of :mod:`vesiflow.levelset` (same stencils, same floor on
     |∇φ|); this class only avoids recomputing n and ∇n for every operator.
@@ -263,8 +263,14 @@ class MembraneGeometry:
         return self._curvatures[1]
 
     @cached_property
+    def near(self) -> np.ndarray:
+        """Cells near a sign change of φ, where δ_ε may be non-zero (:func:`vesiflow.regularization.near_interface`)."""
+        return regularization.near_interface(self.phi)
+
+    @cached_property
     def delta_field(self) -> np.ndarray:
-        return regularization.delta(self.phi, self.grid, self.eps, self.delta_form, grad_norm=self.norm)
+        return regularization.delta(self.phi, self.grid, self.eps, self.delta_form, grad_norm=self.norm,
+                                    near=self.near)
 
     # ----------------------------------------------------- operators (eqs 5–14)
     def gradient(self, f: np.ndarray) -> np.ndarray:
@@ -424,7 +430,7 @@ def _elastic_density(geo: MembraneGeometry, law: ElasticLaw, r0, derivatives: bo
     norm = geo.safe_norm
     s = norm / r0
     W = law.W(s)
-    q, _ = regularization.scaled_distance(geo.phi, geo.grid, eps, geo.delta_form, geo.norm)
+    q, _ = regularization.scaled_distance(geo.phi, geo.grid, eps, geo.delta_form, geo.norm, geo.near)
     if geo.delta_form == "eq21":
         zeta = regularization.cutoff(q) / eps                    # η = (1/ε) ζ(φ/ε)
         w = W * r0 * zeta

@@ -62,9 +62,11 @@ def _area_volume(phi: np.ndarray, grid: Grid, eps, form: str, corrected: bool, w
     phi = levelset._check_scalar(phi, grid)
     eps = regularization.epsilon(grid, eps)
     norm = _grad_norm4(phi, grid) if corrected else None
-    d = regularization.delta(phi, grid, eps, form, grad_norm=norm)
+    near = regularization.near_interface(phi)
+    d = regularization.delta(phi, grid, eps, form, grad_norm=norm, near=near)
     s_sum = d.sum()
-    v_sum = (1.0 - regularization.heaviside(phi, grid, eps, form, grad_norm=norm)).sum() if want_volume else 0.0
+    v_sum = ((1.0 - regularization.heaviside(phi, grid, eps, form, grad_norm=norm, near=near)).sum()
+             if want_volume else 0.0)
     if corrected:
         mean, gauss = levelset.curvatures(phi, grid)
         s_sum -= CUTOFF_SECOND_MOMENT * eps ** 2 * np.sum(gauss * d)

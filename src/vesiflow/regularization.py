@@ -89,35 +89,38 @@ def near_interface(phi: np.ndarray, reach: int = INTERFACE_REACH_CELLS) -> np.nd
     return ndimage.maximum_filter(change, size=2 * reach + 1, mode="constant").astype(bool)
 
 
-def scaled_distance(phi: np.ndarray, grid: Grid, eps: float, form: str, norm: np.ndarray | None = None):
+def scaled_distance(phi: np.ndarray, grid: Grid, eps: float, form: str, norm: np.ndarray | None = None,
+                    near: np.ndarray | None = None):
     """``(s, |∇φ|)`` with s = φ/ε (eq 21) or φ/(|∇φ| ε) (renormalised) near the interface
-    (:func:`near_interface`) and ±2 (outside the cut-off's support) elsewhere."""
+    (``near``, default :func:`near_interface` of φ) and ±2 (outside the cut-off's support)
+    elsewhere."""
     if norm is None:
         norm = levelset.grad_norm(phi, grid)
     if form == "eq21":
         s = phi / eps
     else:
         s = phi / (np.maximum(norm, levelset.GRAD_FLOOR) * eps)
-    return np.where(near_interface(phi), s, np.where(phi < 0, -2.0, 2.0)), norm
+    near = near_interface(phi) if near is None else near
+    return np.where(near, s, np.where(phi < 0, -2.0, 2.0)), norm
 
 
 def delta(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "renormalised",
-          grad_norm: np.ndarray | None = None) -> np.ndarray:
+          grad_norm: np.ndarray | None = None, near: np.ndarray | None = None) -> np.ndarray:
     """Regularised surface delta δ_ε, shape ``grid.shape`` (eq 21 or §3.1, see module doc).
 
-    ``grad_norm`` may pass a precomputed |∇φ| to avoid recomputing it.
+    ``grad_norm`` and ``near`` may pass a precomputed |∇φ| and :func:`near_interface` mask.
     """
     phi = levelset._check_scalar(phi, grid)
     eps = epsilon(grid, eps)
-    s, norm = scaled_distance(phi, grid, eps, _check_form(form), grad_norm)
+    s, norm = scaled_distance(phi, grid, eps, _check_form(form), grad_norm, near)
     zeta = cutoff(s) / eps
     return norm * zeta if form == "eq21" else zeta
 
 
 def heaviside(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "renormalised",
-              grad_norm: np.ndarray | None = None) -> np.ndarray:
+              grad_norm: np.ndarray | None = None, near: np.ndarray | None = None) -> np.ndarray:
     """Regularised Heaviside H_ε, 0 inside (φ < −ε), 1 outside, matching :func:`delta`."""
     phi = levelset._check_scalar(phi, grid)
     eps = epsilon(grid, eps)
-    s, _ = scaled_distance(phi, grid, eps, _check_form(form), grad_norm)
+    s, _ = scaled_distance(phi, grid, eps, _check_form(form), grad_norm, near)
     return cutoff_integral(s)
