@@ -1,4 +1,4 @@
-"""Cost of one full explicit step (stepping.Stepper.step) and its breakdown, at N = 32, 64, 128.
+"""Cost of one full step (stepping.Stepper.step) and its breakdown, at N = 32, 64, 128.
 
 Shape: the paper's ellipsoid (a = b = 0.35, c = 0.1, τ ≈ 0.6) scaled to the box, the paper's
 parameters, dt from the stability limits. After ``--warm`` warm-up steps (numba compilation,
@@ -6,7 +6,9 @@ FFTW plans), ``--steps`` steps are timed one by one; the breakdown is the median
 steps of the time in *forces* (band box + geometry + bending and elastic forces + scatter),
 *fluid* (FluidSolver.step) and *transport* (WENO5 of φ and r0). ``--full`` also times the
 forces on the whole grid (box=False) for comparison. Threads: FFTW and numba use all cores
-unless ``--threads``.
+unless ``--threads``. ``--scheme stabilised`` times the stabilised step (README "Time
+stepping"), ``--kappa`` adds the global area constraint (with the stabilised scheme it is
+implicit: one more fluid solve per step, counted in *fluid*).
 
 The last line is machine-readable: ``N=64 step_ms=<median>``.
 """
@@ -28,10 +30,11 @@ from vesiflow.params import Params  # noqa: E402
 from vesiflow.stepping import Stepper  # noqa: E402
 
 
-def bench(n: int, steps: int, warm: int, box: bool = True, threads: int | None = None) -> dict:
+def bench(n: int, steps: int, warm: int, box: bool = True, threads: int | None = None,
+          scheme: str = "explicit", kappa: float = 0.0) -> dict:
     grid = Grid(n)
     phi = shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
-    params = Params()
+    params = Params(time_stepping=scheme, area_constraint=kappa)
     timings: dict = {}
     st = Stepper(grid, params, threads=threads, box=box, timings=timings)
     s = st.initial_state(phi)
@@ -59,14 +62,17 @@ def main(argv=None):
     ap.add_argument("--warm", type=int, default=3)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--full", action="store_true", help="also time the full-grid force evaluation")
+    ap.add_argument("--scheme", choices=("explicit", "stabilised"), default="explicit")
+    ap.add_argument("--kappa", type=float, default=0.0, help="global area constraint stiffness (0: off)")
     args = ap.parse_args(argv)
-    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}")
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; {args.scheme} step, "
+          f"area constraint {args.kappa:g}")
     print(f"{'N':>4s} {'forces':>8s} {'step ms':>8s} {'(min)':>7s} {'forces':>7s} {'fluid':>7s} {'transp':>7s}  box")
     rows = {}
     for n in args.sizes:
         for box in ((True, False) if args.full else (True,)):
             steps = args.steps if n < 128 else max(5, args.steps // 3)
-            r = bench(n, steps, args.warm, box=box, threads=args.threads)
+            r = bench(n, steps, args.warm, box=box, threads=args.threads, scheme=args.scheme, kappa=args.kappa)
             if box:
                 rows[n] = r
             print(f"{n:4d} {'box' if box else 'full':>8s} {r['step']:8.1f} {r['min']:7.1f} {r['forces']:7.1f} "
