@@ -35,10 +35,20 @@ SHAPES = {
     "torus R = 0.25, r = 0.08": (lambda x, y, z: np.hypot(np.hypot(x, y) - 0.25, z) - 0.08, 0.16, 0.34),
     "two balls r = 0.15, 0.1 apart": (lambda x, y, z: np.minimum(_ball(x, y, z, 0.15, -0.2),
                                                                   _ball(x, y, z, 0.15, 0.2)), 0.3, 0.1),
-    # the rim of an oblate spheroid (a = 0.3, c = 0.15) is where its medial disc ends: 2c²/a
-    "oblate spheroid rim": (lambda x, y, z: np.sqrt((x ** 2 + y ** 2) / 0.09 + (z / 0.15) ** 2) - 1.0,
-                            2 * 0.15 ** 2 / 0.3, np.inf),
 }
+
+
+@pytest.mark.parametrize("n", [24, 32, 48])
+def test_thickness_of_a_spheroid_rim_is_bracketed(n):
+    """Oblate spheroid a = 0.3, c = 0.15. The shrinking only ever stops early (the
+    separation-angle rule), so every radius is at least the true maximal one, ≥ c²/a (the
+    rim's curvature radius); the points whose normal is ≥ 45° off the equator meet their
+    mirror point ≥ 90° apart and converge exactly, the least of them at tan t = c/a with
+    diameter 2√2 c²/√(a² + c²)."""
+    a, c = 0.3, 0.15
+    g, x, y, z = _coords(n)
+    got = topology.min_thickness(np.sqrt((x ** 2 + y ** 2) / a ** 2 + (z / c) ** 2) - 1.0, g)
+    assert 2 * c * c / a - 0.25 * g.dx < got < 2 * np.sqrt(2) * c * c / np.hypot(a, c) + 0.25 * g.dx
 
 
 @pytest.mark.parametrize("name", list(SHAPES))
@@ -48,8 +58,7 @@ def test_thickness_and_gap_of_shapes_with_a_known_medial_axis(name, n):
     g, x, y, z = _coords(n)
     phi = build(x, y, z)
     samples = topology.surface_samples(phi, g)
-    # the sample spacing ~Δx bounds the nearest-sample distance error by ~Δx²/(8ρ); a rim (the
-    # end of the medial axis, a degenerate point) is resolved to about Δx/5
+    # the sample spacing ~Δx bounds the nearest-sample distance error by ~Δx²/(8ρ)
     tol = 0.25 * g.dx
     assert abs(topology.min_thickness(phi, g, samples) - thick) < tol
     got = topology.min_gap(phi, g, samples)
@@ -123,3 +132,22 @@ def test_run_stops_when_the_vesicle_is_thinner_than_pinch_cells():
     assert ds.attrs["stop_reason"].startswith("pinch at step 2")
     np.testing.assert_allclose(ds.min_thickness_cells.values, 8.0, atol=0.25)
     assert np.all(ds.euler_characteristic.values == 1) and np.all(np.isinf(ds.min_gap_cells.values))
+
+
+def test_a_noisy_neighbour_sample_is_not_a_second_sheet():
+    """Two sheets z = 0 and z = h sampled every Δx, plus a duplicate of one sample moved 0.25
+    cells along the sheet and 0.07 cells inward (the projection noise met in a run): the
+    ball at that sample must still reach the other sheet, not stop at the 0.48-cell ball
+    through the duplicate (what the plain shrinking gives: min_angle = 0)."""
+    dx, h = 1.0 / 32, 0.2
+    u = np.arange(-8, 9) * dx
+    X, Y = [a.ravel() for a in np.meshgrid(u, u, indexing="ij")]
+    bottom = np.stack([X, Y, 0 * X], axis=1)
+    points = np.concatenate([bottom, bottom + [0.0, 0.0, h], [[0.25 * dx, 0.0, 0.07 * dx]]])
+    normals = np.concatenate([np.tile([0.0, 0.0, -1.0], (X.size, 1)), np.tile([0.0, 0.0, 1.0], (X.size, 1)),
+                              [[0.0, 0.0, -1.0]]])
+    centre = int(np.flatnonzero((X == 0) & (Y == 0))[0])
+    r = topology.medial_radii(points, normals, -1.0, tol=0.05 * dx, max_radius=1.0)
+    assert abs(r[centre] - h / 2) < 0.1 * dx
+    plain = topology.medial_radii(points, normals, -1.0, tol=0.05 * dx, max_radius=1.0, min_angle=0.0)
+    assert plain[centre] == pytest.approx((0.25 ** 2 + 0.07 ** 2) / (2 * 0.07) * dx, rel=1e-9)

@@ -47,7 +47,7 @@ def surface_samples(phi: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray
 
 
 def medial_radii(points: np.ndarray, normals: np.ndarray, direction: float, tol: float,
-                 max_radius: float, max_iterations: int = 50) -> np.ndarray:
+                 max_radius: float, min_angle: float = np.pi / 2, max_iterations: int = 50) -> np.ndarray:
     """Radius of the largest ball tangent to the sampled membrane at each sample, shape
     ``(m,)``: on the inside for ``direction`` −1, in the outside fluid for +1; ``inf`` when
     the ball of ``max_radius`` is already empty (e.g. every outside ball of a convex vesicle).
@@ -56,7 +56,14 @@ def medial_radii(points: np.ndarray, normals: np.ndarray, direction: float, tol:
     radius ρ centred at c = s + direction·ρ n is tangent at s; if its nearest sample q is
     closer to c than ρ − ``tol``, the ball through s and q with the same tangent plane has
     radius ρ' = |q − s|² / (2 (q − s)·direction·n) < ρ; repeat until the ball is empty. The
-    limit is the medial radius up to ``tol`` and the sample spacing (~Δx, an O(Δx²/ρ) error)."""
+    limit is the medial radius up to ``tol`` and the sample spacing (~Δx, an O(Δx²/ρ) error).
+    A shrink whose two contact points s, q are less than ``min_angle`` apart as seen from the
+    new centre is refused and the current ball kept: such a q is a neighbouring sample offset
+    by projection noise (seen in runs: two samples 0.26 cells apart, 0.07 cells out of
+    plane, gave a 0.5-cell ball on a 12-cell-thick vesicle), not another part of the
+    membrane — two sides of a sheet or a neck are seen ~180° apart. The price: the rim of a
+    spheroid (the end of its medial axis, where the contacts merge) reads as the thickness a
+    little inside the rim, above 2/κ_max."""
     from scipy.spatial import cKDTree
 
     m = points.shape[0]
@@ -73,9 +80,16 @@ def medial_radii(points: np.ndarray, normals: np.ndarray, direction: float, tol:
         done = dist >= rho - tol
         if it == 0:
             unbounded[active[done]] = True
-        v = points[k[~done]] - points[active[~done]]
-        radius[active[~done]] = np.einsum("ij,ij->i", v, v) / (2.0 * np.einsum("ij,ij->i", v, dirn[active[~done]]))
-        active = active[~done]
+        go = active[~done]
+        v = points[k[~done]] - points[go]
+        vv = np.einsum("ij,ij->i", v, v)
+        shrunk = vv / (2.0 * np.einsum("ij,ij->i", v, dirn[go]))
+        # separation angle θ at the new centre between s and q: |q − s|² = 2ρ'²(1 − cos θ);
+        # θ < min_angle is sampling noise (two samples a fraction of a cell apart), not a
+        # second sheet: stop with the current ball (the denoising rule of Ma et al.)
+        noise = vv < 2.0 * (1.0 - np.cos(min_angle)) * shrunk ** 2
+        radius[go[~noise]] = shrunk[~noise]
+        active = go[~noise]
         if active.size == 0:
             break
     radius[unbounded] = np.inf
