@@ -134,20 +134,22 @@ def test_run_stops_when_the_vesicle_is_thinner_than_pinch_cells():
     assert np.all(ds.euler_characteristic.values == 1) and np.all(np.isinf(ds.min_gap_cells.values))
 
 
-def test_a_noisy_neighbour_sample_is_not_a_second_sheet():
-    """Two sheets z = 0 and z = h sampled every Δx, plus a duplicate of one sample moved 0.25
-    cells along the sheet and 0.07 cells inward (the projection noise met in a run): the
-    ball at that sample must still reach the other sheet, not stop at the 0.48-cell ball
-    through the duplicate (what the plain shrinking gives: min_angle = 0)."""
+@pytest.mark.parametrize("along, inward", [(0.25, 0.07), (0.09, 0.19)])
+def test_a_noisy_neighbour_sample_is_not_a_second_sheet(along, inward):
+    """Two sheets z = 0 and z = h sampled every Δx, plus a duplicate of one sample moved
+    ``along`` cells along the sheet and ``inward`` cells inward (the projection noise met in
+    runs: the first is seen < 90° apart, the second 121° apart but 0.21 cells from s): the
+    ball at that sample must still reach the other sheet, not stop at the small ball through
+    the duplicate (what the plain shrinking gives: min_angle = 0, min_separation = 0)."""
     dx, h = 1.0 / 32, 0.2
     u = np.arange(-8, 9) * dx
     X, Y = [a.ravel() for a in np.meshgrid(u, u, indexing="ij")]
     bottom = np.stack([X, Y, 0 * X], axis=1)
-    points = np.concatenate([bottom, bottom + [0.0, 0.0, h], [[0.25 * dx, 0.0, 0.07 * dx]]])
+    points = np.concatenate([bottom, bottom + [0.0, 0.0, h], [[along * dx, 0.0, inward * dx]]])
     normals = np.concatenate([np.tile([0.0, 0.0, -1.0], (X.size, 1)), np.tile([0.0, 0.0, 1.0], (X.size, 1)),
                               [[0.0, 0.0, -1.0]]])
     centre = int(np.flatnonzero((X == 0) & (Y == 0))[0])
-    r = topology.medial_radii(points, normals, -1.0, tol=0.05 * dx, max_radius=1.0)
+    r = topology.medial_radii(points, normals, -1.0, tol=0.05 * dx, max_radius=1.0, min_separation=0.5 * dx)
     assert abs(r[centre] - h / 2) < 0.1 * dx
     plain = topology.medial_radii(points, normals, -1.0, tol=0.05 * dx, max_radius=1.0, min_angle=0.0)
-    assert plain[centre] == pytest.approx((0.25 ** 2 + 0.07 ** 2) / (2 * 0.07) * dx, rel=1e-9)
+    assert plain[centre] == pytest.approx((along ** 2 + inward ** 2) / (2 * inward) * dx, rel=1e-9)

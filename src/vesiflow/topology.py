@@ -47,23 +47,26 @@ def surface_samples(phi: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray
 
 
 def medial_radii(points: np.ndarray, normals: np.ndarray, direction: float, tol: float,
-                 max_radius: float, min_angle: float = np.pi / 2, max_iterations: int = 50) -> np.ndarray:
+                 max_radius: float, min_angle: float = np.pi / 2, min_separation: float = 0.0,
+                 candidates: int = 8, max_iterations: int = 50) -> np.ndarray:
     """Radius of the largest ball tangent to the sampled membrane at each sample, shape
     ``(m,)``: on the inside for ``direction`` −1, in the outside fluid for +1; ``inf`` when
     the ball of ``max_radius`` is already empty (e.g. every outside ball of a convex vesicle).
 
     The shrinking-ball algorithm (Ma, Bae & Kobbelt, Comput. Graph. 36, 2012): the ball of
-    radius ρ centred at c = s + direction·ρ n is tangent at s; if its nearest sample q is
-    closer to c than ρ − ``tol``, the ball through s and q with the same tangent plane has
-    radius ρ' = |q − s|² / (2 (q − s)·direction·n) < ρ; repeat until the ball is empty. The
-    limit is the medial radius up to ``tol`` and the sample spacing (~Δx, an O(Δx²/ρ) error).
-    A shrink whose two contact points s, q are less than ``min_angle`` apart as seen from the
-    new centre is refused and the current ball kept: such a q is a neighbouring sample offset
-    by projection noise (seen in runs: two samples 0.26 cells apart, 0.07 cells out of
-    plane, gave a 0.5-cell ball on a 12-cell-thick vesicle), not another part of the
-    membrane — two sides of a sheet or a neck are seen ~180° apart. The price: the rim of a
-    spheroid (the end of its medial axis, where the contacts merge) reads as the thickness a
-    little inside the rim, above 2/κ_max."""
+    radius ρ centred at c = s + direction·ρ n is tangent at s; if a sample q is closer to c
+    than ρ − ``tol``, the ball through s and q with the same tangent plane has radius
+    ρ' = |q − s|² / (2 (q − s)·direction·n) < ρ; repeat with the nearest such q (among the
+    ``candidates`` nearest to c) until the ball is empty. The limit is the medial radius up
+    to ``tol`` and the sample spacing (~Δx, an O(Δx²/ρ) error).
+
+    Denoising: a q closer to s than ``min_separation``, or seen from the new centre less than
+    ``min_angle`` away from s, is a neighbouring sample offset by projection noise, not
+    another part of the membrane (two sides of a sheet or a neck are seen ~180° apart), and
+    is passed over. Seen in runs at 32³: samples 0.26 and 0.22 cells apart, 0.07 and 0.19
+    cells out of plane, gave 0.5- and 0.13-cell balls on a 12-cell-thick vesicle. The price:
+    the rim of a spheroid (the end of its medial axis, where the contacts merge) reads as the
+    thickness a little inside the rim, above 2/κ_max."""
     from scipy.spatial import cKDTree
 
     m = points.shape[0]
@@ -74,22 +77,28 @@ def medial_radii(points: np.ndarray, normals: np.ndarray, direction: float, tol:
     dirn = direction * normals
     active = np.arange(m)
     unbounded = np.zeros(m, dtype=bool)
+    cos_min = np.cos(min_angle)
+    k_near = min(candidates, m)
     for it in range(max_iterations):
         rho = radius[active]
-        dist, k = tree.query(points[active] + rho[:, None] * dirn[active], workers=-1)
-        done = dist >= rho - tol
+        dist, idx = tree.query(points[active] + rho[:, None] * dirn[active], k=k_near, workers=-1)
+        dist, idx = dist.reshape(active.size, k_near), idx.reshape(active.size, k_near)
+        v = points[idx] - points[active][:, None, :]                       # (a, k, 3)
+        vv = np.einsum("akj,akj->ak", v, v)
+        vn = np.einsum("akj,aj->ak", v, dirn[active])
+        inside = dist < (rho - tol)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shrunk = np.where(inside, vv / (2.0 * vn), np.inf)
+        # |q − s|² = 2ρ'²(1 − cos θ), θ the separation angle at the new centre
+        valid = inside & (vv >= min_separation ** 2)
+        if min_angle > 0:
+            valid &= vv >= 2.0 * (1.0 - cos_min) * np.where(valid, shrunk, 0.0) ** 2
+        first = np.argmax(valid, axis=1)                                  # nearest valid candidate
+        go = valid[np.arange(active.size), first]
         if it == 0:
-            unbounded[active[done]] = True
-        go = active[~done]
-        v = points[k[~done]] - points[go]
-        vv = np.einsum("ij,ij->i", v, v)
-        shrunk = vv / (2.0 * np.einsum("ij,ij->i", v, dirn[go]))
-        # separation angle θ at the new centre between s and q: |q − s|² = 2ρ'²(1 − cos θ);
-        # θ < min_angle is sampling noise (two samples a fraction of a cell apart), not a
-        # second sheet: stop with the current ball (the denoising rule of Ma et al.)
-        noise = vv < 2.0 * (1.0 - np.cos(min_angle)) * shrunk ** 2
-        radius[go[~noise]] = shrunk[~noise]
-        active = go[~noise]
+            unbounded[active[~go]] = True
+        radius[active[go]] = shrunk[np.arange(active.size), first][go]
+        active = active[go]
         if active.size == 0:
             break
     radius[unbounded] = np.inf
@@ -98,7 +107,8 @@ def medial_radii(points: np.ndarray, normals: np.ndarray, direction: float, tol:
 
 def _least_diameter(phi, grid, direction, samples) -> float:
     points, normals = surface_samples(np.asarray(phi, dtype=np.float64), grid) if samples is None else samples
-    r = medial_radii(points, normals, direction, tol=0.05 * grid.dx, max_radius=float(np.linalg.norm(grid.lengths)))
+    r = medial_radii(points, normals, direction, tol=0.05 * grid.dx, max_radius=float(np.linalg.norm(grid.lengths)),
+                     min_separation=0.5 * grid.dx)
     return 2.0 * float(np.min(r, initial=np.inf))
 
 
