@@ -72,7 +72,7 @@ class Params:
     ``dt = dt_safety · min(dt_gain · dt_bending, CFL)`` with a CFL rejection on uⁿ⁺¹. The
     three stabiliser fields are ignored by the explicit scheme.
 
-    ``pinch_cells``: the run stops (``stop_reason`` "pinch: …") when the thinnest part of the
+    ``pinch_cells``: the run stops (``stop_reason`` "pinch at step …") when the thinnest part of the
     vesicle or the narrowest gap between two of its sheets (:mod:`vesiflow.topology`) falls
     below this many cells (0: never), and always when the Euler characteristic of the enclosed
     region changes (the membrane punched through, pinched off or fused).

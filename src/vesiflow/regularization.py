@@ -15,11 +15,12 @@ d/dφ H_ε(φ/ε) = (1/ε) ζ(φ/ε); the enclosed volume is ∫(1 − H_ε) dx.
 
 Support: both deltas (and H_ε) are restricted to the cells within
 :data:`INTERFACE_REACH_CELLS` cells of a sign change of φ (:func:`near_interface`). Without
-redistancing, the flow can squeeze the far-field level sets until φ/|∇φ| < ε somewhere with no
-zero crossing near: the renormalised formula then puts a "ghost membrane" there (measured in
-the paper's ellipsoid at 64³: ~60 cells with stretch |∇φ| ≈ 4.3, 17 cells from the vesicle,
-whose elastic energy made the total energy jump by 5 %). The true band lies within ε (1.5
-cells) of the zero set, well inside the reach, so the restriction changes nothing there.
+redistancing nothing stops the flow from squeezing far-field level sets until φ/|∇φ| < ε
+where there is no zero crossing near; the renormalised formula would then put a "ghost
+membrane" there (tested with such a φ: the area doubles). This is a safeguard: in the runs
+examined so far (the paper's ellipsoid at 64³ to t = 4.5) no such cell arose, and the true band
+lies within ε (1.5 cells) of the zero set, well inside the reach, so the restriction changes
+nothing there.
 
 Why ε = 1.5 Δx: the Fourier transform of ζ, sin(ω)/ω · π²/(π² − ω²), vanishes at ω = 2πmε/Δx
 for every integer m ≠ 0 when ε/Δx is a half-integer, so the discrete sum Σ Δx (1/ε)ζ(x_j/ε)

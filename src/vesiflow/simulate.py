@@ -9,8 +9,8 @@ Stopping: at ``t_end``, after ``max_steps``, or, when ``equilibrium_tol`` is set
 relative rate of change of the total energy over the last diagnostics interval,
 ``|ΔE| / (E Δt)``, falls below it; and when the membrane pinches (its thinnest part or a gap
 below ``pinch_cells`` cells) or changes topology (:meth:`DiagnosticsRecorder.topology_stop`):
-the run then ends normally with the message in ``stop_reason`` ("pinch: …" or
-"topology change: …") and a warning in the log. A non-finite field or a velocity above
+the run then ends normally with the message in ``stop_reason`` ("pinch at step …" or
+"topology change at step …") and a warning in the log. A non-finite field or a velocity above
 ``BLOWUP_VELOCITY`` stops the run with :class:`SimulationError` naming the step, the time
 and the offending diagnostic; so does a floating-point overflow or invalid operation inside a
 step (the step runs under ``np.errstate(over/invalid/divide="raise")``, whatever the caller's

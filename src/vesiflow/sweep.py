@@ -84,7 +84,7 @@ def case_summary(run: str | Path | xr.Dataset) -> xr.Dataset:
     for name in SERIES:
         out[name] = ds[name]
     out["stop_reason"] = ((), str(ds.attrs.get("stop_reason", "")), {
-        "long_name": "why the run stopped (t_end, max_steps, equilibrium, pinch: ..., topology change: ...)",
+        "long_name": "why the run stopped (t_end, max_steps, equilibrium, or a message 'pinch at step ...' or 'topology change at step ...')",
         "units": "1"})
     final = ds.isel(snapshot_time=-1).drop_vars("snapshot_time")
     out["phi_final"] = final.phi.astype(np.float32).assign_attrs(
