@@ -122,3 +122,34 @@ def test_long_run_paper_parameters_n32(case):
     if case == "perturbed_sphere":
         assert np.all(np.diff(e) <= 5e-5 * e[:-1])
         assert abs(float(ds.area_drift[-1])) < 3e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["perturbed_sphere", "prolate"])
+def test_stabilised_long_run_to_t1_n32(case):
+    """The paper's parameters at N = 32 to the issue's t = 1 with stabilised steps (dt_gain
+    100, dt = 2.3e-4, 4370 steps, ≈ 1.5 min each). Measured:
+
+    * perturbed sphere: E 167.146 → 166.968 (least 166.870 at t = 0.046, then a slow rise of
+      6e-4 relative by t = 1, each record ≤ 1.1e-5 up), τ 0.9991 → 1.0005, area drift −9.1e-4,
+      volume drift +4.6e-6, max|u| 8e-3 → 5e-4;
+    * prolate τ = 0.9: E 200.4 → 168.1 at t = 0.66 (area −6 %, τ → 1.01: a near-sphere whose
+      membrane is in compression), then up again to 187.0 at t = 1 with max|u| growing to 0.6
+      — an open defect. It is not the time step: with dt_gain 30 the rise starts earlier
+      (least E at t = 0.21) and the thinnest part falls to 0.7 cells by t = 0.70; a stronger
+      stretching stabiliser (1.0) only slows every mode down (E still falling at t = 1).
+    Asserted: no blow-up, no pinch, the net energy falls, the sphere's energy floor and drifts."""
+    grid = Grid(32)
+    phi = {"perturbed_sphere": lambda: shapes.ellipsoid(grid, 0.25, 0.25, 0.265),
+           "prolate": lambda: _prolate(32)}[case]()
+    ds = simulate(phi, grid, {"t_end": 1.0, "diagnostics_every": 50, "time_stepping": "stabilised",
+                              "checkpoint_every_seconds": None})
+    e = ds.total_energy.values
+    assert ds.attrs["stop_reason"] == "t_end"
+    assert e[-1] < e[0]
+    if case == "perturbed_sphere":
+        assert np.all(np.diff(e) <= 2e-5 * e[:-1])
+        assert abs(float(ds.area_drift[-1])) < 2e-3 and abs(float(ds.volume_drift[-1])) < 1e-4
+        assert abs(float(ds.reduced_volume[-1]) - 1.0) < 2e-3
+    else:
+        assert 0.95 < float(ds.reduced_volume[-1]) < 1.02

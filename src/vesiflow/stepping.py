@@ -48,6 +48,13 @@ max|u| not growing, total energy never up by more than 1e-3 between samples 10 s
 with ``stabiliser_stretching = 0`` the largest stable gain is 143 at 24³ and 311 at 32³
 (a low-q stretching limit near dt ≈ 7e-4); with 0.1 every gain tried up to 61440 is stable
 at 24³ and 32³ (dt then CFL-limited). ``bench/stabilised.py`` compares the two schemes.
+Longer runs (README, "Time stepping"): the paper's dumbbell at 64³ (gain 1000) runs to
+t = 4.5, its ellipsoid blows up at t = 4.216 on two FFTW threads and survives on one; the
+32³ prolate without area constraint (gain 100) turns unstable after t ≈ 0.66, earlier with a
+smaller dt — a spatial defect of the bending force (``bench/energy_budget.py``), not of the
+time stepping. The stabiliser slows every velocity mode of wave number k by the factor
+1 + dt (s5 k³ + s3 k) (≈ 4 at the shape scale of the paper's 64³ cases): transients are
+slower, equilibria unchanged.
 
 The geometry and forces of step 1 are evaluated on the bounding box of the membrane band
 |φ| ≤ ε|∇φ| grown by ``BOX_MARGIN`` = 4 cells and scattered into the full array
