@@ -46,6 +46,34 @@ def test_band_box_force_equals_full_grid(case):
     np.testing.assert_allclose(force, full, rtol=0, atol=1e-12 * scale)
 
 
+def _box_of_full_mask(phi, grid, eps, margin=stepping.BOX_MARGIN):
+    """The band box from the full-grid band mask (what band_box computed before it looked at
+    the sign-change box first)."""
+    mask = stepping.band_mask(phi, grid, eps)
+    lo, hi = [], []
+    for a in range(3):
+        idx = np.flatnonzero(mask.any(axis=tuple(b for b in range(3) if b != a)))
+        i0, i1 = max(int(idx[0]) - margin, 0), min(int(idx[-1]) + 1 + margin, grid.shape[a])
+        while i1 - i0 < 8 and (i0 > 0 or i1 < grid.shape[a]):
+            i0, i1 = max(i0 - 1, 0), min(i1 + 1, grid.shape[a])
+        lo.append(i0)
+        hi.append(i1)
+    return tuple(lo), tuple(hi)
+
+
+@pytest.mark.parametrize("shape", ["paper_ellipsoid", "dumbbell_walls", "small_ball", "sheared"])
+def test_band_box_equals_the_box_of_the_full_band_mask(shape):
+    grid = Grid(32)
+    x, y, z = grid.mesh()
+    phi = {"paper_ellipsoid": lambda: shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID),
+           "dumbbell_walls": lambda: shapes.dumbbell(grid, 0.22, 0.13, 0.18),
+           "small_ball": lambda: np.sqrt((x - 0.3) ** 2 + (y - 0.6) ** 2 + (z - 0.5) ** 2) - 0.06,
+           # a non-distance φ with |∇φ| from 0.4 to 1.6 across the box
+           "sheared": lambda: (np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2 + (z - 0.45) ** 2) - 0.2) * (1 + 0.6 * np.sin(6 * x))}[shape]()
+    eps = 1.5 * grid.dx
+    assert stepping.band_box(phi, grid, eps) == _box_of_full_mask(phi, grid, eps)
+
+
 def test_band_box_diagnostics_equal_full_grid():
     grid = Grid(24)
     phi = shapes.oblate(grid, 0.9, R0=0.16, center=(0.47, 0.52, 0.55))

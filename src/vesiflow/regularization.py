@@ -36,7 +36,7 @@ from vesiflow import levelset
 from vesiflow.grid import Grid
 
 __all__ = ["EPSILON_CELLS", "INTERFACE_REACH_CELLS", "DELTA_FORMS", "epsilon", "cutoff", "cutoff_integral",
-           "near_interface", "scaled_distance", "delta", "heaviside"]
+           "near_interface", "sign_change_cells", "scaled_distance", "delta", "heaviside"]
 
 #: Default half-width of the regularised delta in cells, ε = 1.5 Δx (§3.1).
 EPSILON_CELLS = 1.5
@@ -78,8 +78,14 @@ def _check_form(form: str) -> str:
 def near_interface(phi: np.ndarray, reach: int = INTERFACE_REACH_CELLS) -> np.ndarray:
     """Cells within ``reach`` cells along every axis (a (2·reach+1)³ cube) of a sign change
     of φ between two face neighbours, shape ``phi.shape``, boolean."""
+    change = sign_change_cells(phi).view(np.uint8)
+    return ndimage.maximum_filter(change, size=2 * reach + 1, mode="constant").astype(bool)
+
+
+def sign_change_cells(phi: np.ndarray) -> np.ndarray:
+    """Cells whose sign (φ < 0 or not) differs from that of a face neighbour, boolean."""
     inside = np.asarray(phi) < 0
-    change = np.zeros(inside.shape, dtype=np.uint8)
+    change = np.zeros(inside.shape, dtype=bool)
     for axis in range(inside.ndim):
         lo = [slice(None)] * inside.ndim
         hi = [slice(None)] * inside.ndim
@@ -87,7 +93,7 @@ def near_interface(phi: np.ndarray, reach: int = INTERFACE_REACH_CELLS) -> np.nd
         d = inside[tuple(lo)] != inside[tuple(hi)]
         change[tuple(lo)] |= d
         change[tuple(hi)] |= d
-    return ndimage.maximum_filter(change, size=2 * reach + 1, mode="constant").astype(bool)
+    return change
 
 
 def scaled_distance(phi: np.ndarray, grid: Grid, eps: float, form: str, norm: np.ndarray | None = None,

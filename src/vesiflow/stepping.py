@@ -202,8 +202,29 @@ def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renorma
              margin: int = BOX_MARGIN) -> tuple | None:
     """``(lo, hi)`` index bounds (per axis, hi exclusive) of the band's bounding box grown by
     ``margin`` cells, clipped to the grid and at least :data:`vesiflow.grid.MIN_CELLS` wide;
-    None when the band is empty."""
-    mask = band_mask(phi, grid, eps, delta_form)
+    None when the band is empty.
+
+    The band lies within :data:`~vesiflow.regularization.INTERFACE_REACH_CELLS` of a sign
+    change of φ, so :func:`band_mask` is evaluated only on the bounding box of the sign changes
+    grown by that reach + 1 (the same mask there: its cells see the full grid's centred
+    stencils, the outermost layer is not near a sign change), not on the whole grid."""
+    change = regularization.sign_change_cells(phi)
+    start, stop = [], []
+    reach = regularization.INTERFACE_REACH_CELLS + 1
+    for a in range(3):
+        idx = np.flatnonzero(change.any(axis=tuple(b for b in range(3) if b != a)))
+        if idx.size == 0:
+            return None
+        start.append(max(int(idx[0]) - reach, 0))
+        stop.append(min(int(idx[-1]) + 1 + reach, grid.shape[a]))
+    if min(b - a for a, b in zip(start, stop)) < 8:                 # Grid.MIN_CELLS
+        mask = band_mask(phi, grid, eps, delta_form)
+    else:
+        sub = tuple(slice(a, b) for a, b in zip(start, stop))
+        sub_grid = Grid(tuple(b - a for a, b in zip(start, stop)), lower=0.0,
+                        upper=tuple((b - a) * h for a, b, h in zip(start, stop, grid.spacing)))
+        mask = np.zeros(grid.shape, dtype=bool)
+        mask[sub] = band_mask(np.ascontiguousarray(phi[sub]), sub_grid, eps, delta_form)
     lo, hi = [], []
     for a in range(3):
         other = tuple(b for b in range(3) if b != a)
