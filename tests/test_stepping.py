@@ -74,6 +74,24 @@ def test_band_box_equals_the_box_of_the_full_band_mask(shape):
     assert stepping.band_box(phi, grid, eps) == _box_of_full_mask(phi, grid, eps)
 
 
+def test_membrane_force_has_no_resultant_unless_kept():
+    """An irregular φ (|∇φ| from 0.4 to 1.6): the discrete bending force has a resultant of
+    several per cent of Σ|F|; with net_force = "removed" (default) the sum is round-off, and the
+    removed part is δ-weighted (zero off the band)."""
+    grid = Grid(24)
+    x, y, z = grid.mesh()
+    phi = (np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2 + (z - 0.45) ** 2) - 0.25) * (1 + 0.6 * np.sin(6 * x))
+    kept, bg = stepping.membrane_force(phi, grid, Params(net_force="kept"))
+    removed, _ = stepping.membrane_force(phi, grid, Params())
+    size = np.abs(kept).reshape(3, -1).sum(axis=1)
+    assert np.max(np.abs(kept.reshape(3, -1).sum(axis=1)) / size) > 1e-3
+    np.testing.assert_allclose(removed.reshape(3, -1).sum(axis=1), 0.0, atol=1e-12 * size.max())
+    delta = bg.scatter(bg.geometry.delta_field)
+    net = kept.reshape(3, -1).sum(axis=1) / delta.sum()
+    np.testing.assert_allclose(kept - removed, net[:, None, None, None] * delta, rtol=0,
+                               atol=1e-12 * np.abs(kept).max())
+
+
 def test_band_box_diagnostics_equal_full_grid():
     grid = Grid(24)
     phi = shapes.oblate(grid, 0.9, R0=0.16, center=(0.47, 0.52, 0.55))

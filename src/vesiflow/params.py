@@ -18,6 +18,7 @@ _CHOICES = {
     "transport_scheme": ("euler", "ssp-rk3"),
     "boundary": ("wall", "periodic"),
     "time_stepping": ("explicit", "stabilised"),
+    "net_force": ("removed", "kept"),
 }
 
 # (lower, upper, lower_inclusive, upper_inclusive) for numeric fields; None = unbounded
@@ -76,6 +77,13 @@ class Params:
     vesicle or the narrowest gap between two of its sheets (:mod:`vesiflow.topology`) falls
     below this many cells (0: never), and always when the Euler characteristic of the enclosed
     region changes (the membrane punched through, pinched off or fused).
+
+    ``net_force``: ``"removed"`` (default) subtracts from the membrane force its resultant,
+    spread along the membrane as ``δ_ε ∫F / ∫δ_ε``, so that the internal forces of the
+    membrane push the fluid with zero net force as the continuous ones do; ``"kept"`` leaves
+    the discrete force as it is (the centred eq-27 bending force has a resultant of up to 7 %
+    of Σ|F| per component on irregular shapes, and the paper's ellipsoid then swims through
+    the box).
     """
 
     Re: float = 0.01
@@ -105,6 +113,7 @@ class Params:
     stabiliser_stretching: float = 0.1
     dt_gain: float = 100.0
     pinch_cells: float = 1.0
+    net_force: str = "removed"
 
     def __post_init__(self):
         for f in fields(self):

@@ -120,6 +120,7 @@ from vesiflow.grid import Grid
 from vesiflow.params import Params
 
 __all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
+           "remove_resultant",
            "membrane_force", "stabiliser_coefficients", "time_step_limits"]
 
 #: Measured explicit stability constants (see the module docstring and bench/dt_limits.py).
@@ -308,6 +309,8 @@ class BandGeometry:
                 raise ValueError("area_constraint needs the reference area S0")
             s = self.area_estimate()
             total -= (p.area_constraint * (s / reference_area - 1.0)) * self.area_gradient()
+        if p.net_force == "removed":
+            total = remove_resultant(total, self.geometry.delta_field)
         return total
 
     def area_gradient(self) -> np.ndarray:
@@ -337,6 +340,18 @@ class BandGeometry:
         e_e = forces.elastic_energy(None, bg, p.lam, r0=self.r0, geometry=geo) if p.lam > 0 else 0.0
         return {"bending": e_b, "elastic": e_e,
                 "willmore": self.integrate(geo.H ** 2 * geo.delta_field)}
+
+
+def remove_resultant(force: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """``force − δ (Σ force / Σ δ)`` per component: the force less its resultant, spread along
+    the membrane with the weight δ_ε (``force`` ``(3, *shape)``, ``delta`` ``shape``); the
+    force itself when δ vanishes everywhere. Internal membrane forces have no resultant in the
+    continuous model; the discrete bending force of eq 27 has one (``Params.net_force``)."""
+    weight = float(delta.sum())
+    if weight <= 0:
+        return force
+    net = force.reshape(3, -1).sum(axis=1) / weight
+    return force - net[:, None, None, None] * delta
 
 
 def membrane_force(phi: np.ndarray, grid: Grid, params: Params, r0=None,

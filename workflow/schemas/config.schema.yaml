@@ -104,6 +104,9 @@ properties:
         description: stretching stabiliser coefficient (s3 = value * lam / We); stabilised stepping only
         type: number
         minimum: 0.0
+      net_force:
+        description: removed = subtract the resultant of the membrane force, spread along the membrane (internal forces push with zero net force); kept = the discrete force as it is
+        enum: [removed, kept]
       area_constraint:
         description: stiffness of the optional global area constraint (0 = off)
         type: number
