@@ -265,7 +265,7 @@ class MembraneGeometry:
     @cached_property
     def near(self) -> np.ndarray:
         """Cells near a sign change of φ, where δ_ε may be non-zero (:func:`vesiflow.regularization.near_interface`)."""
-        return regularization.near_interface(self.phi)
+        return regularization.near_interface(self.phi, regularization.interface_reach(self.grid, self.eps))
 
     @cached_property
     def delta_field(self) -> np.ndarray:

@@ -62,7 +62,7 @@ def _area_volume(phi: np.ndarray, grid: Grid, eps, form: str, corrected: bool, w
     phi = levelset._check_scalar(phi, grid)
     eps = regularization.epsilon(grid, eps)
     norm = _grad_norm4(phi, grid) if corrected else None
-    near = regularization.near_interface(phi)
+    near = regularization.near_interface(phi, regularization.interface_reach(grid, eps))
     d = regularization.delta(phi, grid, eps, form, grad_norm=norm, near=near)
     s_sum = d.sum()
     v_sum = ((1.0 - regularization.heaviside(phi, grid, eps, form, grad_norm=norm, near=near)).sum()

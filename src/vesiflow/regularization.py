@@ -14,7 +14,7 @@ The matching Heaviside is H_ε(s) = ∫_{-∞}^{s} ζ = ½(1 + s + sin(πs)/π) 
 d/dφ H_ε(φ/ε) = (1/ε) ζ(φ/ε); the enclosed volume is ∫(1 − H_ε) dx.
 
 Support: both deltas (and H_ε) are restricted to the cells within
-:data:`INTERFACE_REACH_CELLS` cells of a sign change of φ (:func:`near_interface`). Without
+:func:`interface_reach` cells (4 for ε = 1.5 Δx) of a sign change of φ (:func:`near_interface`). Without
 redistancing nothing stops the flow from squeezing far-field level sets until φ/|∇φ| < ε
 where there is no zero crossing near; the renormalised formula would then put a "ghost
 membrane" there (tested with such a φ: the area doubles). This is a safeguard: in the runs
@@ -36,14 +36,21 @@ from vesiflow import levelset
 from vesiflow.grid import Grid
 
 __all__ = ["EPSILON_CELLS", "INTERFACE_REACH_CELLS", "DELTA_FORMS", "epsilon", "cutoff", "cutoff_integral",
-           "near_interface", "sign_change_cells", "scaled_distance", "delta", "heaviside"]
+           "interface_reach", "near_interface", "sign_change_cells", "scaled_distance", "delta", "heaviside"]
 
 #: Default half-width of the regularised delta in cells, ε = 1.5 Δx (§3.1).
 EPSILON_CELLS = 1.5
 DELTA_FORMS = ("renormalised", "eq21")
 
-#: The delta's support is cut to this many cells (per axis) around a sign change of φ.
+#: The delta's support is cut to at least this many cells (per axis) around a sign change of φ.
 INTERFACE_REACH_CELLS = 4
+
+
+def interface_reach(grid: Grid, eps: float) -> int:
+    """Cells (per axis) around a sign change of φ that hold the delta's support: 2ε in cells
+    (room for φ/|∇φ| to underestimate the distance by half) plus one, at least
+    :data:`INTERFACE_REACH_CELLS` (= 4, the value for the paper's ε = 1.5 Δx)."""
+    return max(INTERFACE_REACH_CELLS, int(np.ceil(2.0 * eps / min(grid.spacing) - 1e-9)) + 1)
 
 
 def epsilon(grid: Grid, eps: float | None = None) -> float:
@@ -107,7 +114,7 @@ def scaled_distance(phi: np.ndarray, grid: Grid, eps: float, form: str, norm: np
         s = phi / eps
     else:
         s = phi / (np.maximum(norm, levelset.GRAD_FLOOR) * eps)
-    near = near_interface(phi) if near is None else near
+    near = near_interface(phi, interface_reach(grid, eps)) if near is None else near
     return np.where(near, s, np.where(phi < 0, -2.0, 2.0)), norm
 
 

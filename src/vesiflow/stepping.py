@@ -191,7 +191,7 @@ def band_mask(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renorm
     """Cells where δ_ε can be non-zero: near a sign change of φ
     (:func:`vesiflow.regularization.near_interface`) and |φ| ≤ ε|∇φ| (renormalised, |∇φ| by
     the same centred stencil as the forces) or |φ| ≤ ε (eq21)."""
-    near = regularization.near_interface(phi)
+    near = regularization.near_interface(phi, regularization.interface_reach(grid, eps))
     if delta_form == "eq21":
         return near & (np.abs(phi) <= eps)
     g = _stencils.gradient(phi, grid.spacing)
@@ -205,13 +205,13 @@ def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renorma
     ``margin`` cells, clipped to the grid and at least :data:`vesiflow.grid.MIN_CELLS` wide;
     None when the band is empty.
 
-    The band lies within :data:`~vesiflow.regularization.INTERFACE_REACH_CELLS` of a sign
+    The band lies within :func:`~vesiflow.regularization.interface_reach` cells of a sign
     change of φ, so :func:`band_mask` is evaluated only on the bounding box of the sign changes
     grown by that reach + 1 (the same mask there: its cells see the full grid's centred
     stencils, the outermost layer is not near a sign change), not on the whole grid."""
     change = regularization.sign_change_cells(phi)
     start, stop = [], []
-    reach = regularization.INTERFACE_REACH_CELLS + 1
+    reach = regularization.interface_reach(grid, eps) + 1
     for a in range(3):
         idx = np.flatnonzero(change.any(axis=tuple(b for b in range(3) if b != a)))
         if idx.size == 0:
