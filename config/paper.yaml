@@ -4,9 +4,8 @@
 #   snakemake -j2 --configfile config/paper.yaml --directory paper    (outputs under paper/results/)
 # Stabilised time steps (README, "Time stepping"): to the paper's t = 4.5 in ~15.8k steps per
 # case (explicit membrane forces would need dt ~ 2.9e-7, ~1.6e7 steps), ~17 min per case on
-# 2 cores. Measured (README, "Time stepping"): the dumbbell reaches t = 4.5; the ellipsoid is
-# marginal (blows up at t = 4.216 on two FFTW threads, reaches 4.5 on one); the stabiliser
-# slows the large-scale transient about 4-fold.
+# 2 cores. Measured (README, "Time stepping"): both reach t = 4.5 (the ellipsoid in 16.4 min);
+# the stabiliser slows the large-scale transient about 4-fold.
 grid:
   n: 64
 sweep:            # empty lists replace the default config's families (it is always read first)

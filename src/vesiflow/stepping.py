@@ -48,8 +48,9 @@ max|u| not growing, total energy never up by more than 1e-3 between samples 10 s
 with ``stabiliser_stretching = 0`` the largest stable gain is 143 at 24³ and 311 at 32³
 (a low-q stretching limit near dt ≈ 7e-4); with 0.1 every gain tried up to 61440 is stable
 at 24³ and 32³ (dt then CFL-limited). ``bench/stabilised.py`` compares the two schemes.
-Longer runs (README, "Time stepping"): the paper's dumbbell at 64³ (gain 1000) runs to
-t = 4.5, its ellipsoid blows up at t = 4.216 on two FFTW threads and survives on one; the
+Longer runs (README, "Time stepping"): the paper's dumbbell and ellipsoid at 64³ (gain 1000)
+run to t = 4.5 (the ellipsoid in 16.4 min; with the bending force's resultant kept,
+``Params.net_force``, it swims through the box and blows up at t = 4.216); the
 32³ prolate without area constraint (gain 100) turns unstable after t ≈ 0.66, earlier with a
 smaller dt — a spatial defect of the bending force (``bench/energy_budget.py``), not of the
 time stepping. The stabiliser slows every velocity mode of wave number k by the factor
