@@ -31,7 +31,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402
 
-from vesiflow import fluid, forces, shapes  # noqa: E402
+from vesiflow import fluid, shapes  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
 from vesiflow.params import Params  # noqa: E402
 from vesiflow.stepping import BandGeometry, Stepper  # noqa: E402
@@ -40,10 +40,8 @@ from vesiflow.stepping import BandGeometry, Stepper  # noqa: E402
 def membrane_parts(state, grid, params):
     """(E_c/Wc, E_e/We, F_c/Wc, F_e/We) of a state, forces on the full grid."""
     bg = BandGeometry(state.phi, grid, params, state.r0)
-    geo = bg.geometry
-    f_c = bg.scatter(forces.bending_force(None, bg.box_grid, params.alpha, params.c0, geometry=geo)) / params.Wc
-    f_e = bg.scatter(forces.elastic_force(None, bg.box_grid, params.lam, form=params.elastic_form, r0=bg.r0,
-                                          geometry=geo)) / params.We
+    bending, elastic = bg.membrane_forces()
+    f_c, f_e = bg.scatter(bending), bg.scatter(elastic)
     en = bg.energies()
     return en["bending"] / params.Wc, en["elastic"] / params.We, f_c, f_e
 

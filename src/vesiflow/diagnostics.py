@@ -90,7 +90,8 @@ def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
         e_area = 0.5 * params.area_constraint * s0 * (bg.area_estimate() / s0 - 1.0) ** 2
     band = geo.delta_field > 0
     stretch = geo.norm / (bg.r0 if bg.r0 is not None else 1.0)
-    samples = topology.surface_samples(state.phi, grid)
+    # the membrane samples from the band box's geometry (its ∇φ is the full grid's there)
+    samples = topology.surface_samples(geo.phi, bg.box_grid, geo.grad)
     return {
         "energy": en["willmore"] / (16 * np.pi),
         "bending_energy": en["bending"],

@@ -72,6 +72,10 @@ Cost (``bench/step.py``, paper ellipsoid, paper parameters, median ms per step o
     64     50.7    18.1     21.7      9.9                 |  95.9 (53.7)
     128   371     121      178       68                   | 1228 (860)
 
+Since the band box is found from the sign-change box (:func:`band_box`, 16 → 3 ms at 64³):
+10.1 ms at 32³ (forces 5.6, fluid 2.8, transport 1.3) and 47.8 ms at 64³ (17.4, 20.7, 9.2),
+measured with another run on one of the two cores; the stabilised step 49.5 ms at 64³.
+
 The fluid step alone (FluidSolver, its FFT floor, ``bench/fluid.py``: 20.7 ms at 64³) already
 takes most of the 25 ms/step target at 64³, which this module cannot reach by itself.
 
@@ -117,7 +121,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vesiflow import _stencils, fluid, forces, integrals, regularization, transport
-from vesiflow.grid import Grid
+from vesiflow.grid import MIN_CELLS, Grid
 from vesiflow.params import Params
 
 __all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
@@ -219,7 +223,7 @@ def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renorma
             return None
         start.append(max(int(idx[0]) - reach, 0))
         stop.append(min(int(idx[-1]) + 1 + reach, grid.shape[a]))
-    if min(b - a for a, b in zip(start, stop)) < 8:                 # Grid.MIN_CELLS
+    if min(b - a for a, b in zip(start, stop)) < MIN_CELLS:
         mask = band_mask(phi, grid, eps, delta_form)
     else:
         sub = tuple(slice(a, b) for a, b in zip(start, stop))
@@ -235,7 +239,7 @@ def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renorma
             return None
         n = grid.shape[a]
         i0, i1 = max(int(idx[0]) - margin, 0), min(int(idx[-1]) + 1 + margin, n)
-        while i1 - i0 < 8 and (i0 > 0 or i1 < n):       # Grid.MIN_CELLS
+        while i1 - i0 < MIN_CELLS and (i0 > 0 or i1 < n):
             i0, i1 = max(i0 - 1, 0), min(i1 + 1, n)
         lo.append(i0)
         hi.append(i1)
@@ -297,14 +301,20 @@ class BandGeometry:
         """S = ∫ δ_ε dx (uncorrected), the area of the area constraint."""
         return self.integrate(self.geometry.delta_field)
 
-    def box_force(self, reference_area: float | None = None) -> np.ndarray:
-        """``F_c/Wc + F_e/We`` (+ the area constraint) on the box, ``(3, *box_shape)``."""
+    def membrane_forces(self) -> tuple[np.ndarray, np.ndarray | float]:
+        """``(F_c/Wc, F_e/We)`` on the box, each ``(3, *box_shape)`` (F_e is 0 when λ = 0)."""
         p, geo, bg = self.params, self.geometry, self.box_grid
-        total = forces.bending_force(None, bg, p.alpha, p.c0, geometry=geo)
-        total /= p.Wc
-        if p.lam > 0:
-            total += forces.elastic_force(None, bg, p.lam, form=p.elastic_form, r0=self.r0,
-                                          geometry=geo) / p.We
+        bending = forces.bending_force(None, bg, p.alpha, p.c0, geometry=geo) / p.Wc
+        if p.lam <= 0:
+            return bending, 0.0
+        return bending, forces.elastic_force(None, bg, p.lam, form=p.elastic_form, r0=self.r0, geometry=geo) / p.We
+
+    def box_force(self, reference_area: float | None = None) -> np.ndarray:
+        """``F_c/Wc + F_e/We`` (+ the area constraint, less the resultant when
+        ``net_force == "removed"``) on the box, ``(3, *box_shape)``."""
+        p = self.params
+        bending, elastic = self.membrane_forces()
+        total = bending + elastic
         if p.area_constraint > 0:
             if reference_area is None:
                 raise ValueError("area_constraint needs the reference area S0")

@@ -33,11 +33,12 @@ from vesiflow.grid import Grid
 __all__ = ["surface_samples", "medial_radii", "min_thickness", "min_gap", "euler_characteristic"]
 
 
-def surface_samples(phi: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+def surface_samples(phi: np.ndarray, grid: Grid, grad: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Points on the membrane and the outward unit normals there, each of shape ``(m, 3)``
     (physical coordinates): the projections x − φ ∇φ/|∇φ|² (one Newton step, error
-    O(κΔx²)) of the cell centres within half a cell of {φ = 0}, about one per Δx² of area."""
-    g = levelset.gradient(phi, grid)
+    O(κΔx²)) of the cell centres within half a cell of {φ = 0}, about one per Δx² of area.
+    ``grad``: ∇φ by the centred stencil of :func:`vesiflow.levelset.gradient`, if already at hand."""
+    g = levelset.gradient(phi, grid) if grad is None else grad
     norm = np.sqrt(np.einsum("i...,i...->...", g, g))
     safe = np.maximum(norm, levelset.GRAD_FLOOR)
     near = (np.abs(phi) < 0.5 * grid.dx * safe) & (norm > levelset.GRAD_FLOOR)
