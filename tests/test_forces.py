@@ -129,6 +129,22 @@ def test_variational_bending_force_needs_a_resolved_band():
     assert production[1] > 2.0 * production[0] > 10.0, production
 
 
+def test_geometry_takes_a_precomputed_near_mask():
+    """A ``near`` passed in is the one used (δ is zero off it); a wrong shape or dtype is refused."""
+    grid, phi, _ = sphere(16)
+    own = forces.MembraneGeometry(phi, grid)
+    given = forces.MembraneGeometry(phi, grid, near=own.near.copy())
+    np.testing.assert_array_equal(given.delta_field, own.delta_field)
+    half = own.near.copy()
+    half[: grid.shape[0] // 2] = False
+    cut = forces.MembraneGeometry(phi, grid, near=half)
+    assert not cut.delta_field[: grid.shape[0] // 2].any() and cut.delta_field.any()
+    with pytest.raises(ValueError, match="near must be a boolean array of shape"):
+        forces.MembraneGeometry(phi, grid, near=own.near[1:])
+    with pytest.raises(ValueError, match="near must be a boolean array"):
+        forces.MembraneGeometry(phi, grid, near=own.near.astype(np.uint8))
+
+
 def test_geometry_cache_matches_levelset_module():
     grid, phi, _ = sphere(24)
     geo = forces.MembraneGeometry(phi, grid)

@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
-from vesiflow import diagnostics, shapes, stepping
+from vesiflow import diagnostics, regularization, shapes, stepping
 from vesiflow.grid import Grid
 from vesiflow.params import Params
 from vesiflow.simulate import simulate
@@ -46,10 +46,10 @@ def test_band_box_force_equals_full_grid(case):
     np.testing.assert_allclose(force, full, rtol=0, atol=1e-12 * scale)
 
 
-def _box_of_full_mask(phi, grid, eps, margin=stepping.BOX_MARGIN):
-    """The band box from the full-grid band mask (what band_box computed before it looked at
-    the sign-change box first)."""
-    mask = stepping.band_mask(phi, grid, eps)
+def _box_of_full_mask(phi, grid, eps, margin=stepping.BOX_MARGIN, delta_form="renormalised"):
+    """The band box from the full-grid numpy band mask (what band_box computed before its
+    Numba kernel)."""
+    mask = stepping.band_mask(phi, grid, eps, delta_form)
     lo, hi = [], []
     for a in range(3):
         idx = np.flatnonzero(mask.any(axis=tuple(b for b in range(3) if b != a)))
@@ -61,17 +61,34 @@ def _box_of_full_mask(phi, grid, eps, margin=stepping.BOX_MARGIN):
     return tuple(lo), tuple(hi)
 
 
-@pytest.mark.parametrize("shape", ["paper_ellipsoid", "dumbbell_walls", "small_ball", "sheared"])
-def test_band_box_equals_the_box_of_the_full_band_mask(shape):
+@pytest.mark.parametrize("delta_form", ["renormalised", "eq21"])
+@pytest.mark.parametrize("shape", ["paper_ellipsoid", "dumbbell_walls", "small_ball", "sheared", "corner"])
+def test_band_box_equals_the_box_of_the_full_band_mask(shape, delta_form):
+    """The kernel's box equals the box of the numpy mask, and the near-sign-change mask it
+    returns equals :func:`regularization.near_interface` cell for cell (walls included)."""
     grid = Grid(32)
     x, y, z = grid.mesh()
     phi = {"paper_ellipsoid": lambda: shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID),
            "dumbbell_walls": lambda: shapes.dumbbell(grid, 0.22, 0.13, 0.18),
            "small_ball": lambda: np.sqrt((x - 0.3) ** 2 + (y - 0.6) ** 2 + (z - 0.5) ** 2) - 0.06,
            # a non-distance φ with |∇φ| from 0.4 to 1.6 across the box
-           "sheared": lambda: (np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2 + (z - 0.45) ** 2) - 0.2) * (1 + 0.6 * np.sin(6 * x))}[shape]()
+           "sheared": lambda: (np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2 + (z - 0.45) ** 2) - 0.2) * (1 + 0.6 * np.sin(6 * x)),
+           # a ball cut by three walls: the band and the dilation reach the corner
+           "corner": lambda: np.sqrt(x ** 2 + y ** 2 + (z - 1.0) ** 2) - 0.3}[shape]()
     eps = 1.5 * grid.dx
-    assert stepping.band_box(phi, grid, eps) == _box_of_full_mask(phi, grid, eps)
+    box, near = stepping._band_box_and_near(phi, grid, eps, delta_form)
+    assert box == stepping.band_box(phi, grid, eps, delta_form)
+    assert box == _box_of_full_mask(phi, grid, eps, delta_form=delta_form)
+    reach = regularization.interface_reach(grid, eps)
+    np.testing.assert_array_equal(near, regularization.near_interface(phi, reach))
+
+
+def test_band_box_of_a_level_set_without_a_sign_change_is_none():
+    grid = Grid(16)
+    x, y, z = grid.mesh()
+    phi = np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2 + (z - 0.5) ** 2) + 0.01   # φ > 0 everywhere
+    box, near = stepping._band_box_and_near(phi, grid, 1.5 * grid.dx)
+    assert box is None and not near.any()
 
 
 def test_membrane_force_has_no_resultant_unless_kept():

@@ -236,6 +236,10 @@ class MembraneGeometry:
     grid : :class:`~vesiflow.grid.Grid`.
     eps : delta half-width (default 1.5 Δx, §3.1).
     delta : ``"renormalised"`` (default, §3.1) or ``"eq21"``.
+    near : optional boolean array of ``grid.shape``, the
+        :func:`~vesiflow.regularization.near_interface` mask of φ when the caller has it
+        already (the band box of :mod:`vesiflow.stepping` computes it on the full grid);
+        default: computed here from φ.
 
     Attributes (all cached)
     -----------------------
@@ -248,11 +252,18 @@ class MembraneGeometry:
     |∇φ|); this class only avoids recomputing n and ∇n for every operator.
     """
 
-    def __init__(self, phi: np.ndarray, grid: Grid, eps: float | None = None, delta: str = "renormalised"):
+    def __init__(self, phi: np.ndarray, grid: Grid, eps: float | None = None, delta: str = "renormalised",
+                 near: np.ndarray | None = None):
         self.phi = levelset._check_scalar(phi, grid)
         self.grid = grid
         self.eps = regularization.epsilon(grid, eps)
         self.delta_form = regularization._check_form(delta)
+        if near is not None:
+            near = np.asarray(near)
+            if near.shape != self.phi.shape or near.dtype != bool:
+                raise ValueError(f"near must be a boolean array of shape {self.phi.shape}, "
+                                 f"got {near.dtype} {near.shape}")
+            self.__dict__["near"] = near   # the cached_property's slot
 
     # --------------------------------------------------------------- fields of φ
     @cached_property

@@ -127,7 +127,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vesiflow import _stencils, fluid, forces, integrals, regularization, transport
+from vesiflow import _band_kernels, _stencils, fluid, forces, integrals, regularization, transport
 from vesiflow.grid import MIN_CELLS, Grid
 from vesiflow.params import Params
 
@@ -217,40 +217,34 @@ def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renorma
     ``margin`` cells, clipped to the grid and at least :data:`vesiflow.grid.MIN_CELLS` wide;
     None when the band is empty.
 
-    The band lies within :func:`~vesiflow.regularization.interface_reach` cells of a sign
-    change of φ, so :func:`band_mask` is evaluated only on the bounding box of the sign changes
-    grown by that reach + 1 (the same mask there: its cells see the full grid's centred
-    stencils, the outermost layer is not near a sign change), not on the whole grid."""
-    change = regularization.sign_change_cells(phi)
-    start, stop = [], []
-    reach = regularization.interface_reach(grid, eps) + 1
-    for a in range(3):
-        idx = np.flatnonzero(change.any(axis=tuple(b for b in range(3) if b != a)))
-        if idx.size == 0:
-            return None
-        start.append(max(int(idx[0]) - reach, 0))
-        stop.append(min(int(idx[-1]) + 1 + reach, grid.shape[a]))
-    if min(b - a for a, b in zip(start, stop)) < MIN_CELLS:
-        mask = band_mask(phi, grid, eps, delta_form)
-    else:
-        sub = tuple(slice(a, b) for a, b in zip(start, stop))
-        sub_grid = Grid(tuple(b - a for a, b in zip(start, stop)), lower=0.0,
-                        upper=tuple((b - a) * h for a, b, h in zip(start, stop, grid.spacing)))
-        mask = np.zeros(grid.shape, dtype=bool)
-        mask[sub] = band_mask(np.ascontiguousarray(phi[sub]), sub_grid, eps, delta_form)
+    The band is :func:`band_mask`, found cell for cell by one Numba kernel
+    (:func:`vesiflow._band_kernels.band_bounds`: the sign changes, their dilation by the
+    :func:`~vesiflow.regularization.interface_reach` cube on the box of the sign changes only,
+    and the test |φ| ≤ ε|∇φ| on the dilated cells), ~0.5 ms at 64³ against ~2.5 ms for the
+    numpy masks on the sign-change box."""
+    return _band_box_and_near(phi, grid, eps, delta_form, margin)[0]
+
+
+def _band_box_and_near(phi, grid, eps, delta_form="renormalised", margin=BOX_MARGIN):
+    """:func:`band_box` and the full-grid :func:`~vesiflow.regularization.near_interface` mask
+    (boolean, ``grid.shape``) that it computed on the way."""
+    phi = np.ascontiguousarray(phi, dtype=np.float64)
+    near = np.empty(grid.shape, dtype=np.uint8)
+    reach = regularization.interface_reach(grid, eps)
+    hx, hy, hz = (float(h) for h in grid.spacing)
+    lo_b, hi_b = _band_kernels.band_bounds(phi, hx, hy, hz, float(eps), reach, delta_form != "eq21", near)
+    near = near.view(bool)
+    if hi_b[0] == 0:
+        return None, near
     lo, hi = [], []
     for a in range(3):
-        other = tuple(b for b in range(3) if b != a)
-        idx = np.flatnonzero(mask.any(axis=other))
-        if idx.size == 0:
-            return None
         n = grid.shape[a]
-        i0, i1 = max(int(idx[0]) - margin, 0), min(int(idx[-1]) + 1 + margin, n)
+        i0, i1 = max(int(lo_b[a]) - margin, 0), min(int(hi_b[a]) + margin, n)
         while i1 - i0 < MIN_CELLS and (i0 > 0 or i1 < n):
             i0, i1 = max(i0 - 1, 0), min(i1 + 1, n)
         lo.append(i0)
         hi.append(i1)
-    return tuple(lo), tuple(hi)
+    return (tuple(lo), tuple(hi)), near
 
 
 class BandGeometry:
@@ -274,13 +268,14 @@ class BandGeometry:
         self.grid, self.params = grid, params
         self.phi = phi
         eps = params.eps_cells * grid.dx
-        bounds = band_box(phi, grid, eps, params.delta_form) if box else None
+        bounds, near = _band_box_and_near(phi, grid, eps, params.delta_form) if box else (None, None)
         if bounds is None or bounds == ((0, 0, 0), grid.shape):
             self.slices = (slice(None),) * 3
             self.inner = (slice(None),) * 3
             self.box_grid = grid
             sub_phi = phi
             self.r0 = r0
+            sub_near = near
         else:
             lo, hi = bounds
             h = grid.spacing
@@ -294,7 +289,9 @@ class BandGeometry:
                                for k in range(3))
             sub_phi = np.ascontiguousarray(phi[self.slices])
             self.r0 = None if r0 is None else np.ascontiguousarray(r0[self.slices])
-        self.geometry = forces.MembraneGeometry(sub_phi, self.box_grid, eps=eps, delta=params.delta_form)
+            sub_near = np.ascontiguousarray(near[self.slices])
+        self.geometry = forces.MembraneGeometry(sub_phi, self.box_grid, eps=eps, delta=params.delta_form,
+                                                near=sub_near)
 
     @property
     def box_shape(self) -> tuple:
