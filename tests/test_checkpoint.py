@@ -88,15 +88,16 @@ def test_crash_and_resume_equals_the_uninterrupted_run(tmp_path):
 
 
 def test_fingerprint_of_an_earlier_version_still_matches():
-    # computed by the code of commit 2c8b4d2, before bending_form and weno_weights existed: at
-    # their defaults (the solver of then) they leave the fingerprint as it was; set otherwise
-    # they change it
+    # computed by the code of commit 2c8b4d2, before bending_form, weno_weights and filter_order
+    # existed: at their defaults (the solver of then) they leave the fingerprint as it was; set
+    # otherwise they change it
     grid = Grid(16)
     phi = shapes.sphere(grid, 0.3)
-    assert ckpt.fingerprint(phi, grid, Params()) == \
+    assert ckpt.fingerprint(phi, grid, Params(filter_order=0)) == \
         "9e65cc538181273057a62f024c67c0485ceafd33eca1f1dda4554b88a68f7428"
-    assert ckpt.fingerprint(phi, grid, Params(time_stepping="stabilised", dt_gain=300.0)) == \
+    assert ckpt.fingerprint(phi, grid, Params(time_stepping="stabilised", dt_gain=300.0, filter_order=0)) == \
         "151e7e2ce64abb527b4c23720fffdcaae6cf0c4cae035076e4e9dc790d313e62"
+    assert ckpt.fingerprint(phi, grid, Params(filter_order=16)) != ckpt.fingerprint(phi, grid, Params())
     assert ckpt.fingerprint(phi, grid, Params(weno_weights="z")) != ckpt.fingerprint(phi, grid, Params())
     assert ckpt.fingerprint(phi, grid, Params(bending_form="eq2")) != ckpt.fingerprint(phi, grid, Params())
 

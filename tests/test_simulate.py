@@ -50,20 +50,37 @@ def test_mesh_diagnostics_and_drifts():
     assert np.all(np.abs(ds.volume_drift_mesh.values) < 1e-3)
 
 
-def test_energy_law_along_the_relaxing_paper_ellipsoid_n32():
-    """The issue's energy law on the paper's ellipsoid (a = b = 0.35, c = 0.1) with its
-    parameters, stabilised (gain 1000), 32³, recorded every 5 steps: over the relaxation to
-    t = 0.8 (E 377.3 → 274.8) the total energy never increases (measured: every change ≤ −4.6e-5
-    relative). Later it does — from t ≈ 0.9 it rises by up to 1.4 % between records 0.1 apart
-    (README, "Known limits"; bench/energy_budget.py) — which is why the run stops here."""
+def _paper_ellipsoid_run(t_end, every, **extra):
     grid = Grid(32)
     phi = shapes.ellipsoid(grid, 0.35, 0.35, 0.1)
-    ds = simulate(phi, grid, {"time_stepping": "stabilised", "dt_gain": 1000, "t_end": 0.8,
-                              "diagnostics_every": 5}, threads=1)
+    return simulate(phi, grid, {"time_stepping": "stabilised", "dt_gain": 1000, "t_end": t_end,
+                                "diagnostics_every": every, **extra}, threads=1)
+
+
+def test_energy_law_along_the_relaxing_paper_ellipsoid_n32():
+    """The issue's energy law on the paper's ellipsoid (a = b = 0.35, c = 0.1) with its
+    parameters, stabilised (gain 1000), 32³, recorded every 5 steps to t = 2.5 (1090 steps): the
+    total energy E_c/Wc + E_e/We + (Re/2)∫|u|² never increases, with no tolerance (measured:
+    377.3 → 267, every change < 0) with the filter of the sweep configurations (``filter_order``
+    16); without it the same run rises by 4.4 % between t = 1.2 and 2.1 (the slow test below)."""
+    ds = _paper_ellipsoid_run(2.5, 5, filter_order=16)
     energy = ds.total_energy.values
-    assert ds.attrs["stop_reason"] == "t_end" and len(energy) > 60
+    assert ds.attrs["stop_reason"] == "t_end" and len(energy) > 200
     assert np.all(np.diff(energy) < 0), np.max(np.diff(energy) / energy[:-1])
-    assert energy[-1] < 0.75 * energy[0]
+    assert energy[-1] < 0.72 * energy[0]
+
+
+@pytest.mark.slow
+def test_energy_law_to_the_end_of_the_paper_run_n32_and_its_failure_without_the_filter():
+    """To the paper's t = 4.5 (1970 steps, every 10th recorded) the filtered run's energy never
+    increases; the unfiltered one (``filter_order`` 0, the paper's scheme exactly) does, by
+    more than 3 % after t ≈ 1 (measured 272.9 → 285.0): the filter is what makes the law hold."""
+    ds = _paper_ellipsoid_run(4.5, 10, filter_order=16)
+    energy = ds.total_energy.values
+    assert ds.attrs["stop_reason"] == "t_end"
+    assert np.all(np.diff(energy) < 0), np.max(np.diff(energy) / energy[:-1])
+    raw = _paper_ellipsoid_run(2.5, 10, filter_order=0).total_energy.values
+    assert np.max(raw[len(raw) // 2:]) > 1.03 * np.min(raw[: len(raw) // 2])
 
 
 def test_params_object_and_dict_give_the_same_run():

@@ -12,6 +12,9 @@ from typing import Any, Mapping
 
 __all__ = ["Params"]
 
+#: orders of :mod:`vesiflow.filtering` (kept here so that params imports no numerics)
+_FILTER_ORDERS = (0, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24)
+
 _CHOICES = {
     "delta_form": ("renormalised", "eq21"),
     "elastic_form": ("variational", "paper"),
@@ -21,6 +24,7 @@ _CHOICES = {
     "boundary": ("wall", "periodic"),
     "time_stepping": ("explicit", "stabilised"),
     "net_force": ("removed", "kept"),
+    "filter_order": _FILTER_ORDERS,
 }
 
 # (lower, upper, lower_inclusive, upper_inclusive) for numeric fields; None = unbounded
@@ -84,6 +88,15 @@ class Params:
     (Jiang & Shu 1996, the paper's scheme, default) or ``"z"`` (Borges et al. 2008, closer to the
     optimal linear weights on smooth φ; :func:`vesiflow.transport.advect`).
 
+    ``filter_order``: order 2p of the low-pass filter applied to φ and r0 after every transport
+    step (:mod:`vesiflow.filtering`: transfer 1 − sin^{2p}(kΔx/2) per axis, which removes the
+    grid-scale wrinkles that the centred force stencils cannot see and that otherwise make the
+    energy rise near equilibrium); 0 = none (default: the paper's scheme exactly), 16 with the
+    stabilised scheme (the sweep configurations; README "Time stepping"). One of 0, 4, 6, …, 24.
+    It is applied once per step, so its effect per unit time grows with the number of steps:
+    with the explicit scheme's tiny steps it erodes under-resolved shapes (a 4-cell sphere at
+    16³ loses 0.8 % of its area by t = 2e-3), which is why it is not on by default.
+
     ``bending_form``: ``"eq27"`` (default, the paper's intrinsic formula), ``"eq2"`` (its volumic
     form) or ``"variational"`` (the exact discrete variation of the discrete bending energy,
     :func:`vesiflow.forces.bending_variation`: for study only, it drives grid-scale motions
@@ -109,6 +122,7 @@ class Params:
     bending_form: str = "eq27"
     transport_scheme: str = "euler"
     weno_weights: str = "js"
+    filter_order: int = 0
     boundary: str = "wall"
     time_stepping: str = "explicit"
     t_end: float = 4.5
@@ -131,6 +145,11 @@ class Params:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "filter_order":
+                if isinstance(value, bool) or value not in _FILTER_ORDERS:
+                    raise ValueError(f"filter_order = {value!r} is not allowed; choose one of {_FILTER_ORDERS} (0: no filter)")
+                object.__setattr__(self, f.name, int(value))
+                continue
             if f.name in _CHOICES:
                 if value not in _CHOICES[f.name]:
                     raise ValueError(f"{f.name} = {value!r} is not allowed; choose one of {_CHOICES[f.name]}")

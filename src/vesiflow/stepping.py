@@ -127,7 +127,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vesiflow import _band_kernels, _stencils, fluid, forces, integrals, regularization, transport
+from vesiflow import _band_kernels, _stencils, filtering, fluid, forces, integrals, regularization, transport
 from vesiflow.grid import MIN_CELLS, Grid
 from vesiflow.params import Params
 
@@ -392,7 +392,8 @@ class Stepper:
     Holds the :class:`~vesiflow.fluid.FluidSolver` (FFTW plans made once here). ``box``:
     evaluate the membrane forces on the band box (default, see :class:`BandGeometry`).
     ``timings``: a dict to which :meth:`step` adds the seconds spent in ``"forces"`` (geometry
-    + forces), ``"fluid"`` and ``"transport"`` (φ and r0).
+    + forces), ``"fluid"``, ``"transport"`` (φ and r0) and ``"filter"`` (the low-pass filter of
+    φ and r0, :mod:`vesiflow.filtering`, when ``params.filter_order`` > 0).
     """
 
     def __init__(self, grid: Grid, params: Params, threads: int | None = None,
@@ -411,6 +412,9 @@ class Stepper:
         #: steps shortened by the CFL rejection rule (stabilised, adaptive dt)
         self.rejections = 0
         self._cache: tuple | None = None
+        #: the low-pass filter of φ and r0 after each transport step (None: filter_order 0)
+        self.lowpass = (filtering.LowPass(grid.shape, params.filter_order, periodic=self.periodic)
+                        if params.filter_order else None)
 
     def initial_state(self, phi: np.ndarray) -> State:
         phi = np.ascontiguousarray(phi, dtype=np.float64)
@@ -520,5 +524,10 @@ class Stepper:
         r0 = None
         if state.r0 is not None:
             r0 = transport.advect(state.r0, v, self.grid, dt, scheme, periodic=self.periodic, weights=weights)
-        self._lap("transport", t0)
+        t0 = self._lap("transport", t0)
+        if self.lowpass is not None:   # in place: phi and r0 are this step's new arrays
+            self.lowpass(phi, out=phi)
+            if r0 is not None:
+                self.lowpass(r0, out=r0)
+            self._lap("filter", t0)
         return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=state.extras)

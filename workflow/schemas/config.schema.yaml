@@ -96,6 +96,9 @@ properties:
       weno_weights:
         description: nonlinear weights of the WENO5 transport (js = Jiang-Shu, the paper's; z = WENO-Z, Borges et al. 2008)
         enum: [js, z]
+      filter_order:
+        description: order 2p of the low-pass filter of phi and r0 after each transport step (vesiflow.filtering; 0 = none, the paper's scheme, default; 16 with the stabilised scheme)
+        enum: [0, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24]
       boundary:
         description: velocity boundary condition
         enum: [wall, periodic]
