@@ -147,6 +147,8 @@ def main(argv=None):
                     help="weno_weights of the transport (default: the paper's Jiang-Shu)")
     ap.add_argument("--transport", choices=("euler", "ssp-rk3"), default="euler",
                     help="transport_scheme of φ (default: the paper's explicit Euler)")
+    ap.add_argument("--filter-order", type=int, default=0,
+                    help="Params.filter_order (16: the sweep configurations); its change of the energy counts in R")
     ap.add_argument("--split", type=int, default=0, metavar="K",
                     help="also split the bending residual of the K steps before each print into its time, "
                          "transport and force parts (bending_split; costs ~4 energy evaluations per step)")
@@ -158,7 +160,7 @@ def main(argv=None):
     params = Params(time_stepping=a.scheme, dt_gain=a.gain, delta_form=a.delta,
                     transport_scheme=a.transport, bending_form=a.bending,
                     weno_weights=a.weights, elastic_form=a.elastic,
-                    eps_cells=a.eps_cells)
+                    eps_cells=a.eps_cells, filter_order=a.filter_order)
     stepper = Stepper(grid, params, threads=a.threads)
     state = stepper.initial_state(phi)
     e_c, e_e, f_c, f_e = membrane_parts(state, grid, params)
@@ -168,7 +170,7 @@ def main(argv=None):
     wall = time.perf_counter()
     print(f"prolate tau=0.9 R0=0.2, N={a.n}, paper parameters, {a.scheme} dt_gain={a.gain:g}, delta {a.delta}, "
           f"transport {a.transport} ({a.weights}), bending {a.bending}, elastic {a.elastic}, "
-          f"eps {a.eps_cells:g} dx")
+          f"eps {a.eps_cells:g} dx, filter order {a.filter_order}")
     print(f"{'t':>7s} {'E_c/Wc':>9s} {'E_e/We':>8s} {'R_c':>10s} {'R_e':>10s} {'W_c':>10s} {'W_e':>10s} {'max|u|':>8s}"
           f" {'P_c':>9s} {'D':>9s}")
     while state.t < a.t_end:

@@ -30,6 +30,20 @@ def test_transfer_function_of_a_periodic_mode(order, axis):
         np.testing.assert_allclose(g, filtering.transfer(theta, order) * f, rtol=0, atol=1e-13)
 
 
+@pytest.mark.parametrize("strength", [0.0, 0.3, 1.0])
+def test_transfer_function_at_a_strength(strength):
+    """F_σ = 1 − σ(−δ²/4)^p: a periodic mode is multiplied by 1 − σ sin^{2p}(θ/2) per axis."""
+    n = 16
+    i, j, k = np.indices((n, n, n))
+    f = np.cos(2 * np.pi * 5 * i / n) * np.cos(2 * np.pi * 7 * k / n)
+    g = filtering.LowPass(f.shape, 16, periodic=True)(f, strength=strength)
+    expected = (filtering.transfer(2 * np.pi * 5 / n, 16, strength) * filtering.transfer(0.0, 16, strength)
+                * filtering.transfer(2 * np.pi * 7 / n, 16, strength))
+    np.testing.assert_allclose(g, expected * f, rtol=0, atol=1e-13)
+    with pytest.raises(ValueError, match=r"strength must be in \[0, 1\]"):
+        filtering.LowPass(f.shape, 16)(f, strength=1.5)
+
+
 def test_stencil_is_the_binomial_power_of_the_second_difference():
     c = filtering.stencil(16)
     assert c.shape == (17,) and np.allclose(c, c[::-1])
@@ -123,9 +137,29 @@ def test_order_zero_is_the_identity_and_bad_input_is_refused():
         filtering.LowPass((8, 8, 8), periodic=(True, False))
 
 
+def test_stepper_filters_with_the_strength_dt_over_filter_time():
+    """One step with the filter equals the unfiltered step followed by F_σ, σ = dt/τ_f."""
+    import dataclasses
+    from vesiflow import shapes, stepping
+    grid = Grid(16)
+    phi = shapes.sphere(grid, 0.3)
+    p = Params(time_stepping="stabilised", filter_order=16, filter_time=1.0)
+    raw = stepping.Stepper(grid, dataclasses.replace(p, filter_order=0))
+    fil = stepping.Stepper(grid, p)
+    s0, s1 = raw.initial_state(phi), fil.initial_state(phi)
+    dt = raw.stable_dt(s0)
+    a, b = raw.step(s0, dt), fil.step(s1, dt)
+    F = filtering.LowPass(grid.shape, 16)
+    np.testing.assert_array_equal(b.phi, F(a.phi, strength=dt / 1.0))
+    np.testing.assert_array_equal(b.r0, F(a.r0, strength=dt / 1.0))
+    assert not np.array_equal(a.phi, b.phi)
+
+
 def test_params_offer_the_filter_orders_of_the_module():
     assert params_module._FILTER_ORDERS == filtering.FILTER_ORDERS
     assert Params().filter_order == 0 and Params(filter_order=16).filter_order == 16
+    with pytest.raises(ValueError, match="filter_time"):
+        Params(filter_time=0.0)
     with pytest.raises(ValueError, match="filter_order = 7 is not allowed"):
         Params(filter_order=7)
     with pytest.raises(ValueError, match="filter_order"):

@@ -10,6 +10,15 @@ rises by 20 %, while the regularised energy, which averages over the band, rises
 the energy-law defect of ``bench/energy_budget.py``. Removing the grid-scale content after
 each transport step restores the energy law (README, "Time stepping").
 
+Strength. A step applies ``F_σ f = f − σ (−δ²/4)^p f`` per axis with σ = min(1, dt/τ_f)
+(``Params.filter_time`` τ_f): a hyperdiffusion of the grid-scale content with the time scale
+τ_f, the same per unit time whatever the step. Applied at full strength once per step
+(σ = 1) its effect would grow with the number of steps: measured on the paper's ellipsoid at
+64³ (stabilised, gain 1000, dt = 2.9e-4) that injects energy (+1.7e-3 bending and +6e-3
+elastic per application early on; the total rose 287 → 292 between t = 0.1 and 0.3), while
+σ = dt/τ_f = 0.12 gives an energy that falls at every record; with the explicit scheme's tiny
+steps σ = 1 eroded under-resolved shapes.
+
 What. The explicit filter of order 2p (Kennedy & Carpenter 1994, Appl. Numer. Math. 14, 397;
 the explicit counterpart of the Padé filters of Lele 1992 and Visbal & Gaitonde 2002), applied
 along x, then y, then z::
@@ -61,10 +70,11 @@ def stencil(order: int) -> np.ndarray:
     return np.array([(-1) ** m * math.comb(2 * p, p + m) for m in range(-p, p + 1)], dtype=np.float64) / 4.0 ** p
 
 
-def transfer(theta, order: int) -> np.ndarray:
-    """Transfer function ``1 − sin^{order}(θ/2)`` of one axis pass (θ = k Δx ∈ [0, π])."""
+def transfer(theta, order: int, strength: float = 1.0) -> np.ndarray:
+    """Transfer function ``1 − σ sin^{order}(θ/2)`` of one axis pass (θ = k Δx ∈ [0, π],
+    σ = ``strength``)."""
     p = _check_order(order) // 2
-    return 1.0 - np.sin(0.5 * np.asarray(theta, dtype=np.float64)) ** (2 * p)
+    return 1.0 - strength * np.sin(0.5 * np.asarray(theta, dtype=np.float64)) ** (2 * p)
 
 
 def extrapolation_weights(ghosts: int, points: int = _EXTRAPOLATION_POINTS) -> np.ndarray:
@@ -103,9 +113,12 @@ class LowPass:
         self._ext = extrapolation_weights(order // 2)
         self._work = (np.empty(shape), np.empty(shape))
 
-    def __call__(self, f: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """``F f``, written to ``out`` (C-contiguous float64 of :attr:`shape`; may be ``f``)
-        or to a new array."""
+    def __call__(self, f: np.ndarray, out: np.ndarray | None = None, strength: float = 1.0) -> np.ndarray:
+        """``F_σ f`` with σ = ``strength`` ∈ [0, 1] (module docstring; 1: the full filter),
+        written to ``out`` (C-contiguous float64 of :attr:`shape`; may be ``f``) or to a new array."""
+        sigma = float(strength)
+        if not 0.0 <= sigma <= 1.0:
+            raise ValueError(f"strength must be in [0, 1], got {strength!r}")
         f = np.ascontiguousarray(f, dtype=np.float64)
         if f.shape != self.shape:
             raise ValueError(f"f must have shape {self.shape}, got {f.shape}")
@@ -113,6 +126,7 @@ class LowPass:
             out = np.empty(self.shape)
         elif out.shape != self.shape or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise ValueError(f"out must be a C-contiguous float64 array of shape {self.shape}")
+        coef = self._coef * sigma
         src = f
         for axis in range(3):
             n = self.shape[axis]
@@ -120,16 +134,17 @@ class LowPass:
             inner = int(np.prod(self.shape[axis + 1:], dtype=np.int64))
             dst = out if axis == 2 else self._work[axis]
             _filter_kernels.filter_axis(src.reshape(outer, n, inner), dst.reshape(outer, n, inner),
-                                        self._coef, self._ext, self.periodic[axis])
+                                        coef, self._ext, self.periodic[axis])
             src = dst
         return out
 
 
-def lowpass(f: np.ndarray, order: int = 16, *, periodic=False, out: np.ndarray | None = None) -> np.ndarray:
+def lowpass(f: np.ndarray, order: int = 16, *, periodic=False, out: np.ndarray | None = None,
+            strength: float = 1.0) -> np.ndarray:
     """The filtered field ``F_z F_y F_x f`` (module docstring), shape ``f.shape``: a one-off
     :class:`LowPass`. ``order`` = 2p, one of :data:`FILTER_ORDERS` (0 returns a copy of ``f``,
     or ``f`` written to ``out``); ``periodic``: bool or one per axis; ``out``: a C-contiguous
-    float64 array of ``f.shape`` (may be ``f``).
+    float64 array of ``f.shape`` (may be ``f``); ``strength``: σ ∈ [0, 1] of ``F_σ``.
     """
     order = _check_order(order)
     f = np.asarray(f, dtype=np.float64)
@@ -140,4 +155,4 @@ def lowpass(f: np.ndarray, order: int = 16, *, periodic=False, out: np.ndarray |
             return f.copy()
         out[...] = f
         return out
-    return LowPass(f.shape, order, periodic)(f, out)
+    return LowPass(f.shape, order, periodic)(f, out, strength)

@@ -39,6 +39,7 @@ _RANGES = {
     "t_end": (0.0, None, False, False),
     "dt": (0.0, None, False, False),
     "dt_safety": (0.0, 1.0, False, True),
+    "filter_time": (0.0, None, False, False),
     "cfl": (0.0, 1.0, False, True),
     "output_interval": (0.0, None, False, False),
     "diagnostics_every": (1, None, True, False),
@@ -93,9 +94,9 @@ class Params:
     grid-scale wrinkles that the centred force stencils cannot see and that otherwise make the
     energy rise near equilibrium); 0 = none (default: the paper's scheme exactly), 16 with the
     stabilised scheme (the sweep configurations; README "Time stepping"). One of 0, 4, 6, …, 24.
-    It is applied once per step, so its effect per unit time grows with the number of steps:
-    with the explicit scheme's tiny steps it erodes under-resolved shapes (a 4-cell sphere at
-    16³ loses 0.8 % of its area by t = 2e-3), which is why it is not on by default.
+    ``filter_time``: its time scale τ_f (> 0, default 2e-3, the stabilised step at 32³ with
+    gain 1000): each step applies it with the strength σ = min(1, dt/τ_f), so that its effect
+    per unit time does not depend on the step.
 
     ``bending_form``: ``"eq27"`` (default, the paper's intrinsic formula), ``"eq2"`` (its volumic
     form) or ``"variational"`` (the exact discrete variation of the discrete bending energy,
@@ -123,6 +124,7 @@ class Params:
     transport_scheme: str = "euler"
     weno_weights: str = "js"
     filter_order: int = 0
+    filter_time: float = 2.0e-3
     boundary: str = "wall"
     time_stepping: str = "explicit"
     t_end: float = 4.5

@@ -529,8 +529,9 @@ class Stepper:
             r0 = transport.advect(state.r0, v, self.grid, dt, scheme, periodic=self.periodic, weights=weights)
         t0 = self._lap("transport", t0)
         if self.lowpass is not None:   # in place: phi and r0 are this step's new arrays
-            self.lowpass(phi, out=phi)
+            sigma = min(1.0, dt / self.params.filter_time)
+            self.lowpass(phi, out=phi, strength=sigma)
             if r0 is not None:
-                self.lowpass(r0, out=r0)
+                self.lowpass(r0, out=r0, strength=sigma)
             self._lap("filter", t0)
         return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=state.extras)

@@ -99,6 +99,10 @@ properties:
       filter_order:
         description: order 2p of the low-pass filter of phi and r0 after each transport step (vesiflow.filtering; 0 = none, the paper's scheme, default; 16 with the stabilised scheme)
         enum: [0, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24]
+      filter_time:
+        description: time scale of that filter; each step applies it with strength min(1, dt / filter_time)
+        type: number
+        exclusiveMinimum: 0.0
       boundary:
         description: velocity boundary condition
         enum: [wall, periodic]
