@@ -148,7 +148,7 @@ def main(argv=None):
     ap.add_argument("--transport", choices=("euler", "ssp-rk3"), default="euler",
                     help="transport_scheme of φ (default: the paper's explicit Euler)")
     ap.add_argument("--filter-order", type=int, default=0,
-                    help="Params.filter_order (16: the sweep configurations); its change of the energy counts in R")
+                    help="Params.filter_order (0: off, the default); its change of the energy counts in R")
     ap.add_argument("--split", type=int, default=0, metavar="K",
                     help="also split the bending residual of the K steps before each print into its time, "
                          "transport and force parts (bending_split; costs ~4 energy evaluations per step)")

@@ -5,7 +5,7 @@ parameters, dt from the stability limits. After ``--warm`` warm-up steps (numba 
 FFTW plans), ``--steps`` steps are timed one by one; the breakdown is the median over those
 steps of the time in *forces* (band box + geometry + bending and elastic forces + scatter),
 *fluid* (FluidSolver.step), *transport* (WENO5 of φ and r0) and *filter* (the low-pass filter
-of φ and r0, ``--filter-order``, 0 by default as in ``Params``; 16 in the sweep configurations). ``--full`` also times the
+of φ and r0, ``--filter-order``, 0 by default as in ``Params``). ``--full`` also times the
 forces on the whole grid (box=False) for comparison. Threads: FFTW and numba use all cores
 unless ``--threads``. ``--scheme stabilised`` times the stabilised step (README "Time
 stepping"), ``--kappa`` adds the global area constraint (with the stabilised scheme it is
@@ -67,7 +67,7 @@ def main(argv=None):
     ap.add_argument("--full", action="store_true", help="also time the full-grid force evaluation")
     ap.add_argument("--scheme", choices=("explicit", "stabilised"), default="explicit")
     ap.add_argument("--kappa", type=float, default=0.0, help="global area constraint stiffness (0: off)")
-    ap.add_argument("--filter-order", type=int, default=0, help="Params.filter_order (16: the sweep configurations)")
+    ap.add_argument("--filter-order", type=int, default=0, help="Params.filter_order (0: off, the default)")
     ap.add_argument("--numpy-forces", action="store_true", help="forces by the numpy path, not the Numba kernels")
     args = ap.parse_args(argv)
     forces._KERNELS = not args.numpy_forces

@@ -17,7 +17,6 @@ model:              # vesiflow.params.Params; omitted keys take the paper's valu
   Wc: 0.3
   area_constraint: 1.0e+6   # global area constraint: We = 1e-4 alone lets the area fall by 4-27 % by t = 0.005
   time_stepping: stabilised # implicit stabiliser: dt = 100x the explicit bending limit (README, "Time stepping")
-  filter_order: 16          # low-pass filter of phi and r0 after each step: the energy law holds (vesiflow.filtering)
 run:
   t_end: 0.05
   diagnostics_every: 5

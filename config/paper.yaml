@@ -20,7 +20,6 @@ model:
   We: 1.0e-4
   Wc: 0.3
   time_stepping: stabilised
-  filter_order: 16       # removes the grid-scale wrinkles that make the energy rise near equilibrium (vesiflow.filtering)
   area_constraint: 0.0   # the paper's model: local stretching only (the default config's kappa = 1e6 would be inherited)
 run:
   t_end: 4.5

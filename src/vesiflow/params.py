@@ -92,8 +92,9 @@ class Params:
     ``filter_order``: order 2p of the low-pass filter applied to φ and r0 after every transport
     step (:mod:`vesiflow.filtering`: transfer 1 − sin^{2p}(kΔx/2) per axis, which removes the
     grid-scale wrinkles that the centred force stencils cannot see and that otherwise make the
-    energy rise near equilibrium); 0 = none (default: the paper's scheme exactly), 16 with the
-    stabilised scheme (the sweep configurations; README "Time stepping"). One of 0, 4, 6, …, 24.
+    energy rise near equilibrium); 0 = none (default: the paper's scheme exactly); 16 makes the
+    paper's ellipsoid at 32³ keep the energy law to t = 4.5 but erodes parts thinner than ~3
+    cells (README "Known limits"), so no configuration sets it. One of 0, 4, 6, …, 24.
     ``filter_time``: its time scale τ_f (> 0, default 2e-3, the stabilised step at 32³ with
     gain 1000): each step applies it with the strength σ = min(1, dt/τ_f), so that its effect
     per unit time does not depend on the step.
