@@ -19,6 +19,14 @@ R_e reaches +2.0: the bending energy rises from 165 to 180 although the bending 
 positive work on the fluid. The marching-cubes τ confirms that the shape itself changes
 (0.997 at t = 0.3 → 0.981 at t = 1, :mod:`vesiflow.mesh`).
 
+The paper's ellipsoid at 64³ (``--shape paper --n 64 --gain 1000 --t-end 0.8 --every 175``,
+174 s on two threads): R_c = +30 after the first transient (t = 0.05), then it grows steadily
+to +129 by t = 0.55 and +217 by t = 0.8, for a bending work W_c = +387; R_e reaches +28. The
+viscous dissipation per print is 0.4–4.6 while the gross bending power is 60–300. At 64³ the
+residual is the eq-27 force's inconsistency, not the grid-scale roughening that
+``filter_order`` removes at 32³ (the zero set's closest-point bending energy stays within
+2.4 % of E_h there, and its near-grid-scale spectrum does not grow).
+
 ``--split K`` splits the bending residual of the K steps before each print
 (:func:`bending_split`). Over 50 steps (``--every 400 --split 50``): up to t = 0.6 all three
 parts are ≤ 0.08; from t = 0.73 on the time error stays ≤ 7e-2 (6e-4 before t = 0.9) while
@@ -147,6 +155,8 @@ def main(argv=None):
                     help="weno_weights of the transport (default: the paper's Jiang-Shu)")
     ap.add_argument("--transport", choices=("euler", "ssp-rk3"), default="euler",
                     help="transport_scheme of φ (default: the paper's explicit Euler)")
+    ap.add_argument("--shape", choices=("prolate", "paper"), default="prolate",
+                    help="prolate tau = 0.9, R0 = 0.2 (default) or the paper's ellipsoid (a = b = 0.35, c = 0.1)")
     ap.add_argument("--filter-order", type=int, default=0,
                     help="Params.filter_order (0: off, the default); its change of the energy counts in R")
     ap.add_argument("--split", type=int, default=0, metavar="K",
@@ -156,7 +166,8 @@ def main(argv=None):
     grid = Grid(a.n)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        phi = shapes.prolate(grid, 0.9, R0=0.2)
+        phi = (shapes.prolate(grid, 0.9, R0=0.2) if a.shape == "prolate"
+               else shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID))
     params = Params(time_stepping=a.scheme, dt_gain=a.gain, delta_form=a.delta,
                     transport_scheme=a.transport, bending_form=a.bending,
                     weno_weights=a.weights, elastic_form=a.elastic,
@@ -168,7 +179,7 @@ def main(argv=None):
     gross = dissipation = 0.0
     split = np.zeros(3)
     wall = time.perf_counter()
-    print(f"prolate tau=0.9 R0=0.2, N={a.n}, paper parameters, {a.scheme} dt_gain={a.gain:g}, delta {a.delta}, "
+    print(f"{'prolate tau=0.9 R0=0.2' if a.shape == 'prolate' else 'paper ellipsoid'}, N={a.n}, paper parameters, {a.scheme} dt_gain={a.gain:g}, delta {a.delta}, "
           f"transport {a.transport} ({a.weights}), bending {a.bending}, elastic {a.elastic}, "
           f"eps {a.eps_cells:g} dx, filter order {a.filter_order}")
     print(f"{'t':>7s} {'E_c/Wc':>9s} {'E_e/We':>8s} {'R_c':>10s} {'R_e':>10s} {'W_c':>10s} {'W_e':>10s} {'max|u|':>8s}"
