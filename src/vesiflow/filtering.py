@@ -7,8 +7,11 @@ transport keeps seeding it. Along a long relaxation the zero set roughens: in th
 ellipsoid at 32³ the near-grid-scale share of the band-windowed distance function grows 8×
 by t = 4 and the bending energy of the zero set (measured on a closest-point redistanced copy)
 rises by 20 %, while the regularised energy, which averages over the band, rises by 4 % —
-the energy-law defect of ``bench/energy_budget.py``. Removing the grid-scale content after
-each transport step restores the energy law (README, "Time stepping").
+a large part of the energy-law defect of ``bench/energy_budget.py`` at that resolution.
+Removing the grid-scale content after each transport step restores the energy law there (to
+t = 4.5, tests/test_simulate.py). It does not at 48³–64³, where the eq-27 force's own
+inconsistency dominates, and it erodes parts thinner than ~3 cells (README, "Known limits"):
+it is an option (``Params.filter_order``, default 0), not the paper's scheme.
 
 Strength. A step applies ``F_σ f = f − σ (−δ²/4)^p f`` per axis with σ = min(1, dt/τ_f)
 (``Params.filter_time`` τ_f): a hyperdiffusion of the grid-scale content with the time scale
@@ -16,8 +19,9 @@ Strength. A step applies ``F_σ f = f − σ (−δ²/4)^p f`` per axis with σ 
 (σ = 1) its effect would grow with the number of steps: measured on the paper's ellipsoid at
 64³ (stabilised, gain 1000, dt = 2.9e-4) that injects energy (+1.7e-3 bending and +6e-3
 elastic per application early on; the total rose 287 → 292 between t = 0.1 and 0.3), while
-σ = dt/τ_f = 0.12 gives an energy that falls at every record; with the explicit scheme's tiny
-steps σ = 1 eroded under-resolved shapes.
+σ = dt/τ_f = 0.12 gives an energy that falls at every record to t = 0.46 (then it swings by
+±3 %, as the unfiltered run does); with the explicit scheme's tiny steps σ = 1 eroded
+under-resolved shapes.
 
 What. The explicit filter of order 2p (Kennedy & Carpenter 1994, Appl. Numer. Math. 14, 397;
 the explicit counterpart of the Padé filters of Lele 1992 and Visbal & Gaitonde 2002), applied

@@ -223,8 +223,9 @@ def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renorma
     The band is :func:`band_mask`, found cell for cell by one Numba kernel
     (:func:`vesiflow._band_kernels.band_bounds`: the sign changes, their dilation by the
     :func:`~vesiflow.regularization.interface_reach` cube on the box of the sign changes only,
-    and the test |φ| ≤ ε|∇φ| on the dilated cells), ~0.5 ms at 64³ against ~2.5 ms for the
-    numpy masks on the sign-change box."""
+    and the test |φ| ≤ ε|∇φ| on the dilated cells), 0.8 ms at 64³ against 2.4 ms for the
+    numpy masks on the sign-change box (and 0.75 ms more for the box geometry's near mask,
+    which it now receives)."""
     return _band_box_and_near(phi, grid, eps, delta_form, margin)[0]
 
 
