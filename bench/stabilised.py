@@ -91,16 +91,18 @@ def compare(n, t_end, gain):
           f"tau_rel_diff={abs(st['tau_min'] / ex['tau_min'] - 1):.2e}")
 
 
-def paper_ellipsoid(n, t_end, gain, threads):
+def paper_ellipsoid(n, t_end, gain, threads, filter_order=0, filter_time=None, every=50):
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     grid = Grid(n)
     phi0 = shapes.ellipsoid(grid, 0.35, 0.35, 0.1)
-    p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, diagnostics_every=50,
-               checkpoint_every_seconds=None)
+    extra = {} if filter_time is None else {"filter_time": filter_time}
+    p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, diagnostics_every=every,
+               checkpoint_every_seconds=None, filter_order=filter_order, **extra)
     t0 = time.perf_counter()
     ds = simulate(phi0, grid, p, threads=threads)
     wall = time.perf_counter() - t0
-    print(f"paper ellipsoid N={n} gain={gain:g} t_end={t_end:g}: {int(ds.step.values[-1])} steps, "
+    print(f"paper ellipsoid N={n} gain={gain:g} t_end={t_end:g} filter_order={p.filter_order} "
+          f"filter_time={p.filter_time:g}: {int(ds.step.values[-1])} steps, "
           f"wall {wall:.0f} s ({wall / 60:.1f} min), {1e3 * wall / ds.step.values[-1]:.1f} ms/step")
     for k in np.unique(np.linspace(0, ds.sizes["time"] - 1, 11).astype(int)):
         r = ds.isel(time=k)
@@ -109,7 +111,7 @@ def paper_ellipsoid(n, t_end, gain, threads):
               f"max|u|={float(r.max_velocity):.3e} thinnest={float(r.min_thickness_cells):.1f} cells")
     rise = np.diff(ds.total_energy.values) / ds.total_energy.values[:-1]
     print(f"  stop_reason: {ds.attrs['stop_reason']}; largest rise of the total energy between records "
-          f"{rise.max():+.2e}")
+          f"{rise.max():+.2e}; rises in {int(np.sum(rise > 0))} of {rise.size} records")
     print(f"N={n} wall_s={wall:.0f} steps={int(ds.step.values[-1])}")
 
 
@@ -121,9 +123,13 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--gain", type=float, default=None)
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--filter-order", type=int, default=0, help="Params.filter_order (0: off)")
+    ap.add_argument("--filter-time", type=float, default=None, help="Params.filter_time")
+    ap.add_argument("--every", type=int, default=50, help="diagnostics_every")
     a = ap.parse_args(argv)
     if a.paper_ellipsoid:
-        paper_ellipsoid(a.n or 64, a.t_end or 4.5, a.gain or 1000.0, a.threads)
+        paper_ellipsoid(a.n or 64, a.t_end or 4.5, a.gain or 1000.0, a.threads, a.filter_order, a.filter_time,
+                        a.every)
         return
     n = a.n or (24 if a.quick else 32)
     t_end = a.t_end or (0.006 if a.quick else 0.008)
