@@ -4,9 +4,9 @@
 the regularised delta can be non-zero: within ``reach`` cells (a Chebyshev ball, i.e. a
 (2·reach+1)³ cube) of a sign change of φ between face neighbours (as
 :func:`vesiflow.regularization.near_interface`) and with |φ| ≤ ε·max(|∇φ|, 1e-12)
-(renormalised, §3.1) or |φ| ≤ ε (eq 21). |∇φ| uses the stencils of
-:func:`vesiflow._stencils.first_derivative` (centred inside, one-sided second order in the first
-and last cell of an axis) with the same floating-point operations, so the mask is the numpy
+(renormalised, §3.1) or |φ| ≤ ε (eq 21). |∇φ| uses the first-derivative stencil of
+:mod:`vesiflow._force_kernels` (:func:`~vesiflow._force_kernels._d1`, the numpy stencil of
+:func:`vesiflow._stencils.first_derivative` operation for operation), so the mask is the numpy
 one (:func:`vesiflow.stepping.band_mask`) cell for cell (tests/test_stepping.py).
 
 The near-sign-change mask is the dilation of the sign-change cells by the cube, taken as three
@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from vesiflow._force_kernels import _d1
 
 
 @njit(cache=True)
@@ -121,56 +123,16 @@ def _dilate(src, dst, r, lo, hi, axis):
                         count[j, k] += src[i + r + 1, j, k]
 
 
-@njit(inline="always", cache=True)
-def _first_derivative(f0, fm1, fm2, fp1, fp2, p, n, h):
-    """∂φ/∂x along one axis at index p of n from the samples at p−2 … p+2 (those outside the
-    axis are not read), exactly as :func:`vesiflow._stencils.first_derivative`."""
-    if p == 0:
-        return (-3.0 * f0 + 4.0 * fp1 - fp2) / (2.0 * h)
-    if p == n - 1:
-        return (3.0 * f0 - 4.0 * fm1 + fm2) / (2.0 * h)
-    return (fp1 - fm1) / (2.0 * h)
-
-
-@njit(inline="always", cache=True)
-def _at(phi, i, j, k):
-    """φ[i, j, k], or 0 outside the grid (a sample the stencil does not use)."""
-    nx, ny, nz = phi.shape
-    if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
-        return 0.0
-    return phi[i, j, k]
-
-
-@njit(inline="always", cache=True)
-def _grad_norm(phi, i, j, k, hx, hy, hz):
-    """|∇φ| at (i, j, k) by the stencils of :func:`vesiflow._stencils.gradient`."""
-    nx, ny, nz = phi.shape
-    f = phi[i, j, k]
-    if 0 < i < nx - 1:
-        gx = (phi[i + 1, j, k] - phi[i - 1, j, k]) / (2.0 * hx)
-    else:
-        gx = _first_derivative(f, _at(phi, i - 1, j, k), _at(phi, i - 2, j, k), _at(phi, i + 1, j, k),
-                               _at(phi, i + 2, j, k), i, nx, hx)
-    if 0 < j < ny - 1:
-        gy = (phi[i, j + 1, k] - phi[i, j - 1, k]) / (2.0 * hy)
-    else:
-        gy = _first_derivative(f, _at(phi, i, j - 1, k), _at(phi, i, j - 2, k), _at(phi, i, j + 1, k),
-                               _at(phi, i, j + 2, k), j, ny, hy)
-    if 0 < k < nz - 1:
-        gz = (phi[i, j, k + 1] - phi[i, j, k - 1]) / (2.0 * hz)
-    else:
-        gz = _first_derivative(f, _at(phi, i, j, k - 1), _at(phi, i, j, k - 2), _at(phi, i, j, k + 1),
-                               _at(phi, i, j, k + 2), k, nz, hz)
-    return np.sqrt(gx * gx + gy * gy + gz * gz)
-
-
 @njit(cache=True)
-def band_bounds(phi, hx, hy, hz, eps, reach, renormalised, near):
+def band_bounds(phi, axes, eps, reach, renormalised, near):
     """Box ``(lo, hi)`` (int64[3] each, hi exclusive) of the band cells of the module
     docstring, lo = shape and hi = 0 when there are none. ``phi``: C-contiguous float64
-    ``(nx, ny, nz)``, each ≥ 3; ``near``: uint8 of the same shape, overwritten with the
-    near-sign-change mask."""
+    ``(nx, ny, nz)``, each ≥ 3; ``axes``: :func:`vesiflow._force_kernels.axes` of its shape
+    and spacing (|∇φ| by that module's stencil :func:`~vesiflow._force_kernels._d1`);
+    ``near``: uint8 of the same shape, overwritten with the near-sign-change mask."""
     nx, ny, nz = phi.shape
+    flat = phi.reshape(-1)
+    ax, ay, az = axes
     change = np.empty((nx, ny, nz), dtype=np.uint8)
     clo, chi = _sign_changes(phi, change)
     near[...] = 0
@@ -198,7 +160,11 @@ def band_bounds(phi, hx, hy, hz, eps, reach, renormalised, near):
                     continue   # inside the box so far: cannot widen it
                 f = phi[i, j, k]
                 if renormalised:
-                    inside = abs(f) <= eps * max(_grad_norm(phi, i, j, k, hx, hy, hz), 1e-12)
+                    c = (i * ny + j) * nz + k
+                    gx = _d1(flat, c, i, ax)
+                    gy = _d1(flat, c, j, ay)
+                    gz = _d1(flat, c, k, az)
+                    inside = abs(f) <= eps * max(np.sqrt(gx * gx + gy * gy + gz * gz), 1e-12)
                 else:
                     inside = abs(f) <= eps
                 if inside:

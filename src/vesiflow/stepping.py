@@ -130,7 +130,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vesiflow import _band_kernels, _stencils, filtering, fluid, forces, integrals, regularization, transport
+from vesiflow import _band_kernels, _force_kernels, _stencils, filtering, fluid, forces, integrals, regularization, transport
 from vesiflow.grid import MIN_CELLS, Grid
 from vesiflow.params import Params
 
@@ -235,8 +235,8 @@ def _band_box_and_near(phi, grid, eps, delta_form="renormalised", margin=BOX_MAR
     phi = np.ascontiguousarray(phi, dtype=np.float64)
     near = np.empty(grid.shape, dtype=np.uint8)
     reach = regularization.interface_reach(grid, eps)
-    hx, hy, hz = (float(h) for h in grid.spacing)
-    lo_b, hi_b = _band_kernels.band_bounds(phi, hx, hy, hz, float(eps), reach, delta_form != "eq21", near)
+    axes = _force_kernels.axes(grid.shape, grid.spacing)
+    lo_b, hi_b = _band_kernels.band_bounds(phi, axes, float(eps), reach, delta_form != "eq21", near)
     near = near.view(bool)
     if hi_b[0] == 0:
         return None, near
