@@ -202,3 +202,29 @@ def test_stabilised_long_run_to_t1_n32(case):
         assert abs(float(ds.reduced_volume[-1]) - 1.0) < 2e-3
     else:
         assert 0.95 < float(ds.reduced_volume[-1]) < 1.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["perturbed_sphere", "prolate"])
+def test_filtered_long_run_to_t1_n32_keeps_the_energy_law(case):
+    """The same two runs with ``filter_order`` 16 (σ = dt/τ_f = 0.11), every 87th step
+    recorded (50 records). Measured:
+
+    * prolate τ = 0.9: E 200.4 → 173.8 at t = 1, least at the end; the unfiltered run's rise
+      (168.2 → 187, above) is gone: 23 of 50 records rise, by at most 2.8e-4 relative
+      (a near-sphere in compression, max|u| 0.07);
+    * perturbed sphere: E 167.146 → 166.863 at t = 0.1, then a creep to 167.035 at t = 1 (35
+      rises of at most 1.3e-4 each, 1.0e-3 in all; 6e-4 without the filter): the eq-27
+      inconsistency near rest, which the filter does not touch.
+    Asserted, as the issue's energy law with a stated tolerance: no record rises by more than
+    5e-4 relative, and the total rise above the least energy is below 2e-3."""
+    grid = Grid(32)
+    phi = {"perturbed_sphere": lambda: shapes.ellipsoid(grid, 0.25, 0.25, 0.265),
+           "prolate": lambda: _prolate(32)}[case]()
+    ds = simulate(phi, grid, {"t_end": 1.0, "diagnostics_every": 87, "time_stepping": "stabilised",
+                              "filter_order": 16, "checkpoint_every_seconds": None}, threads=1)
+    e = ds.total_energy.values
+    assert ds.attrs["stop_reason"] == "t_end" and len(e) > 45
+    assert np.all(np.diff(e) <= 5e-4 * e[:-1]), np.max(np.diff(e) / e[:-1])
+    assert e[-1] - e.min() < 2e-3 * e.min()
+    assert e[-1] < (0.9 if case == "prolate" else 1.0) * e[0]

@@ -82,11 +82,11 @@ the numpy forces (18.8–24.6) in alternated runs; the stabilised step 28.5–42
 
 The fluid step (FluidSolver, ``bench/fluid.py``) is at its FFTW floor: eight 3-D r2r
 transforms of ~1.2–2 ms each at 64³ (six for the three velocity Helmholtz solves, two for the
-pressure), 13–21 ms with the scaling kernels; FFTW_PATIENT plans were not faster. With it the
-25 ms/step target at 64³ is reached only on the least loaded steps. Since :func:`band_box`
+pressure), 13–21 ms with the scaling kernels; FFTW_PATIENT plans were not faster. Until then
+the 25 ms/step target at 64³ was reached only on the least loaded steps. Since :func:`band_box`
 became one Numba kernel (:mod:`vesiflow._band_kernels`; 3.2 → 0.8 ms with the near mask it
-hands to the box geometry): 22–26 ms at 64³ in the machine's quiet spells (median of 40–60
-steps; least step 19.5 ms), 33–43 ms in its slow ones. The filter of ``filter_order`` adds
+hands to the box geometry) the median meets it in the machine's quiet spells: 22–26 ms at 64³
+(median of 40–60 steps; least step 19.5 ms), 33–43 ms in its slow ones. The filter of ``filter_order`` adds
 1.6–2.5 ms per field (φ, r0) at 64³.
 
 Time-step limits (explicit membrane forces)
