@@ -31,11 +31,12 @@ import time
 
 import numpy as np
 
-from vesiflow import diagnostics, shapes
 from vesiflow.grid import Grid
-from vesiflow.params import Params
-from vesiflow.simulate import BLOWUP_VELOCITY
-from vesiflow.stepping import Stepper
+from vesiflow.model import shapes
+from vesiflow.model.params import Params
+from vesiflow.model.stepping import Stepper
+from vesiflow.runs import diagnostics
+from vesiflow.runs.simulate import BLOWUP_VELOCITY
 
 R0 = 0.2          # area 4π R0²; the τ = 0.9 prolate fits the 16³ box with 3 cells to spare
 EVERY = 10

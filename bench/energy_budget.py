@@ -17,7 +17,7 @@ for a work of 36; then both creep (R_c ≈ 2, R_e 0.9 by t = 0.64), and from t �
 relaxed near-sphere (area −6 %, in compression) deforms again, R_c jumps to +25 by t = 1 while
 R_e reaches +2.0: the bending energy rises from 165 to 180 although the bending force does
 positive work on the fluid. The marching-cubes τ confirms that the shape itself changes
-(0.997 at t = 0.3 → 0.981 at t = 1, :mod:`vesiflow.mesh`).
+(0.997 at t = 0.3 → 0.981 at t = 1, :mod:`vesiflow.numerics.mesh`).
 
 The paper's ellipsoid at 64³ (``--shape paper --n 64 --gain 1000 --t-end 0.8 --every 175``,
 174 s on two threads): R_c = +30 after the first transient (t = 0.05), then it grows steadily
@@ -50,7 +50,7 @@ Refining the grid at the production ε = 1.5Δx makes it worse, not better (``--
 185``, ``--n 48 --every 1470``; the same physical print times): R_c / R_e at t = 1 are
 +4.1 / +1.9 at 24³, +25 / +2.0 at 32³ and +48 / +9.5 at 48³, and the rise starts earlier
 (t ≈ 0.9, 0.65 and 0.3); E_c/Wc at t = 1 is 167, 180 and 185. This fits the force–energy
-consistency of :mod:`vesiflow.forces`, which at a fixed ε/Δx does not improve with N.
+consistency of :mod:`vesiflow.numerics.forces`, which at a fixed ε/Δx does not improve with N.
 
 Variants, R_c / R_e at t = 1 (same case; one trajectory each, and these trajectories are
 sensitive to round-off, so differences of a factor < 2 are not significant):
@@ -71,7 +71,7 @@ linear (optimal) WENO weights (scratch)     +9.4       +0.44      167
 ==========================================  =========  =========  ===========
 
 Every variant shows the late rise; a wider band (ε = 3Δx) delays it to t ≈ 1.1. The exactly
-variational bending force is far worse (see :mod:`vesiflow.forces`). The regularised energies
+variational bending force is far worse (see :mod:`vesiflow.numerics.forces`). The regularised energies
 average over the level sets of the band, which the flow distorts (no redistancing, §3.1:
 |∇φ| spans 0.33–1.14 on the band by t = 0.6); a PDE redistancing (Sussman with the Russo–Smereka
 subcell fix, tried in a scratch script) raises the bending energy of an exact distance
@@ -93,10 +93,11 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402
 
-from vesiflow import _stencils, fluid, forces, shapes, transport  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
-from vesiflow.params import Params  # noqa: E402
-from vesiflow.stepping import BandGeometry, Stepper  # noqa: E402
+from vesiflow.model import shapes
+from vesiflow.model.params import Params  # noqa: E402
+from vesiflow.model.stepping import BandGeometry, Stepper  # noqa: E402
+from vesiflow.numerics import _stencils, fluid, forces, transport  # noqa: E402
 
 
 def membrane_parts(state, grid, params):
@@ -115,7 +116,7 @@ def bending_split(state, new, grid, params, d_energy, work):
     ΔE + dt⟨F, v⟩ = [ΔE − ΔE_W] + [ΔE_W − ΔE_D] + [ΔE_D + dt⟨F, v⟩], with ΔE_W the change
     linearised along the WENO transport (a finite difference with a step 1e-3 dt) and ΔE_D =
     −dt Σ (∂E_h/∂φ)(v·Dφ) Δx³ the exact linear change along the centred transport
-    (:func:`vesiflow.forces.bending_variation`). The first bracket is the time error, the
+    (:func:`vesiflow.numerics.forces.bending_variation`). The first bracket is the time error, the
     second the difference between the WENO and the centred transport, the third the
     difference between the eq-27 force and the gradient of the discrete energy; the three
     sum to the residual exactly."""

@@ -29,12 +29,12 @@ import argparse
 import os
 import time
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before pyfftw / numba load (see vesiflow._r2r)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before pyfftw / numba load (see vesiflow.numerics._r2r)
 
 import numpy as np  # noqa: E402
 
-from vesiflow.fluid import FluidSolver  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
+from vesiflow.numerics.fluid import FluidSolver  # noqa: E402
 
 
 def bench(n: int, threads: int, steps: int, warmup: int = 5) -> dict:

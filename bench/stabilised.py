@@ -1,7 +1,7 @@
 """Explicit against stabilised time stepping (stepping.py): time step, cost and the same physics.
 
 Comparison (default): the same case run to the same end time with both schemes through
-``vesiflow.simulate`` (the production loop, adaptive dt), then a table of steps, median dt,
+``vesiflow.runs.simulate`` (the production loop, adaptive dt), then a table of steps, median dt,
 wall time, final reduced bending energy e, reduced volume τ, area and volume drift and the
 largest relative rise of the total energy between diagnostics records (the energy law).
 
@@ -37,10 +37,10 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402
 
-from vesiflow import shapes  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
-from vesiflow.params import Params  # noqa: E402
-from vesiflow.simulate import simulate  # noqa: E402
+from vesiflow.model import shapes  # noqa: E402
+from vesiflow.model.params import Params  # noqa: E402
+from vesiflow.runs.simulate import simulate  # noqa: E402
 
 KAPPA = 1.0e6
 

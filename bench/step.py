@@ -27,10 +27,11 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402
 
-from vesiflow import forces, shapes  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
-from vesiflow.params import Params  # noqa: E402
-from vesiflow.stepping import Stepper  # noqa: E402
+from vesiflow.model import shapes
+from vesiflow.model.params import Params  # noqa: E402
+from vesiflow.model.stepping import Stepper  # noqa: E402
+from vesiflow.numerics import forces  # noqa: E402
 
 
 def bench(n: int, steps: int, warm: int, box: bool = True, threads: int | None = None,

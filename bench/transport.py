@@ -1,4 +1,4 @@
-"""Benchmark of vesiflow.transport: ms per call of the WENO5 advection operator and of one
+"""Benchmark of vesiflow.numerics.transport: ms per call of the WENO5 advection operator and of one
 ``advect`` step (Euler and SSP-RK3) at N = 32, 64, 128 for each nonlinear-weight rule
 (``weights="js"``, Jiang–Shu; ``"z"``, WENO-Z), median of repeated runs after a warm-up.
 
@@ -17,7 +17,7 @@ import numba
 import numpy as np
 
 from vesiflow.grid import Grid
-from vesiflow.transport import WENO_WEIGHTS, advect, advection_weno5, cfl_dt
+from vesiflow.numerics.transport import WENO_WEIGHTS, advect, advection_weno5, cfl_dt
 
 
 def _timing_ms(fn, repeat: int) -> tuple[float, float]:
@@ -52,7 +52,7 @@ def main() -> None:
                         help="nonlinear-weight rules to time (default: all)")
     args = parser.parse_args()
 
-    print(f"vesiflow.transport benchmark  numba {numba.__version__}, numba threads "
+    print(f"vesiflow.numerics.transport benchmark  numba {numba.__version__}, numba threads "
           f"{numba.get_num_threads()}, os.cpu_count() {os.cpu_count()}, {platform.processor() or platform.machine()}")
     print("ms per call, median (min) of the timed runs; load average at start "
           f"{os.getloadavg()[0]:.2f}")

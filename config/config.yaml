@@ -11,7 +11,7 @@ sweep:
   prolate: [0.75, 0.80, 0.85, 0.90, 0.95]
 shape:
   equivalent_radius: 0.2
-model:              # vesiflow.params.Params; omitted keys take the paper's values
+model:              # vesiflow.model.params.Params; omitted keys take the paper's values
   Re: 0.01
   We: 1.0e-4
   Wc: 0.3

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from vesiflow import shapes
 from vesiflow.cli import main
 from vesiflow.grid import Grid
+from vesiflow.model import shapes
 
 
 @pytest.mark.parametrize("command", ["init", "run", "reduce", "plot"])

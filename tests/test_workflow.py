@@ -64,10 +64,11 @@ def test_end_to_end_on_the_test_config(tmp_path):
 def test_schema_model_and_run_sections_match_params():
     # The schema is the workflow's first gate; Params is the authoritative validation. They must
     # name the same fields with the same choices and bounds.
-    import yaml
     from dataclasses import fields
 
-    from vesiflow.params import _CHOICES, _RANGES, Params
+    import yaml
+
+    from vesiflow.model.params import _CHOICES, _RANGES, Params
 
     schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
     props = {**schema["properties"]["model"]["properties"], **schema["properties"]["run"]["properties"]}

@@ -1,6 +1,7 @@
 """vesiflow: Eulerian level-set relaxation of lipid vesicles (Milcent, INRIA RR-7539, 2011).
 
-The curated public API; submodules hold the rest (``vesiflow.levelset``, ``vesiflow.shapes``, …).
+The curated public API; the layer subpackages hold the rest (``vesiflow.numerics``,
+``vesiflow.model``, ``vesiflow.runs``, ``vesiflow.analysis``; docs/architecture.md).
 """
 
 import os as _os
@@ -13,22 +14,11 @@ _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 __version__ = "0.1.0"
 
 from vesiflow.grid import Grid
-from vesiflow import reference, shapes
-from vesiflow.integrals import area, reduced_bending_energy, reduced_volume, volume, willmore_energy
-from vesiflow.levelset import (
-    curvatures,
-    gaussian_curvature,
-    grad_norm,
-    laplace_beltrami,
-    mean_curvature,
-    normal,
-    normal_gradient,
-    tangential_divergence,
-    tangential_gradient,
-)
-from vesiflow.regularization import delta, heaviside
-from vesiflow import forces
-from vesiflow.forces import (
+from vesiflow.model import reference, shapes
+from vesiflow.model.params import Params
+from vesiflow.numerics import fluid, forces, transport
+from vesiflow.numerics.fluid import FluidSolver
+from vesiflow.numerics.forces import (
     BendingLaw,
     ElasticLaw,
     HelfrichLaw,
@@ -39,10 +29,20 @@ from vesiflow.forces import (
     elastic_energy,
     elastic_force,
 )
-from vesiflow import fluid, transport
-from vesiflow.fluid import FluidSolver
-from vesiflow.params import Params
-from vesiflow.simulate import SimulationError, simulate
+from vesiflow.numerics.integrals import area, reduced_bending_energy, reduced_volume, volume, willmore_energy
+from vesiflow.numerics.levelset import (
+    curvatures,
+    gaussian_curvature,
+    grad_norm,
+    laplace_beltrami,
+    mean_curvature,
+    normal,
+    normal_gradient,
+    tangential_divergence,
+    tangential_gradient,
+)
+from vesiflow.numerics.regularization import delta, heaviside
+from vesiflow.runs.simulate import SimulationError, simulate
 
 __all__ = [
     "__version__",

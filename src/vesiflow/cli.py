@@ -50,10 +50,10 @@ def _load_params(path: str | None, section: str | None) -> dict:
 
 
 def _cmd_init(args) -> None:
-    from vesiflow import shapes
-    from vesiflow.cases import CaseSpec, write_initial_shape
     from vesiflow.grid import Grid
-    from vesiflow.io import grid_dataset, level_set_variable, provenance, write_netcdf
+    from vesiflow.model import shapes
+    from vesiflow.runs.cases import CaseSpec, write_initial_shape
+    from vesiflow.runs.io import grid_dataset, level_set_variable, provenance, write_netcdf
 
     if args.shape in _FAMILIES:
         if args.tau is None:
@@ -78,8 +78,8 @@ def _cmd_init(args) -> None:
 
 
 def _cmd_run(args) -> None:
-    from vesiflow.cases import run_case
-    from vesiflow.params import Params
+    from vesiflow.model.params import Params
+    from vesiflow.runs.cases import run_case
 
     params = _load_params(args.params, args.section)
     for item in args.set or []:
@@ -102,7 +102,7 @@ def _cmd_run(args) -> None:
 
 
 def _cmd_reduce(args) -> None:
-    from vesiflow.sweep import write_case_summary, write_sweep
+    from vesiflow.analysis.sweep import write_case_summary, write_sweep
 
     if args.what == "case":
         if len(args.inputs) != 1:
@@ -113,7 +113,7 @@ def _cmd_reduce(args) -> None:
 
 
 def _cmd_plot(args) -> None:
-    from vesiflow import plotting
+    from vesiflow.analysis import plotting
 
     plotting.FIGURES[args.figure](args.input, args.output)
 
@@ -137,7 +137,7 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="relax an initial shape with the solver")
     p.add_argument("input", help="initial shape (netCDF from `vesiflow init`)")
-    p.add_argument("--params", help="YAML file of solver parameters (vesiflow.params.Params fields)")
+    p.add_argument("--params", help="YAML file of solver parameters (vesiflow.model.params.Params fields)")
     p.add_argument("--section", help="comma-separated sections of the YAML file to merge, e.g. model,run")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one parameter")
     p.add_argument("--threads", type=int, default=None, help="FFTW threads")
@@ -162,7 +162,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    from vesiflow.simulate import SimulationError, SimulationInterrupted
+    from vesiflow.runs.simulate import SimulationError, SimulationInterrupted
 
     try:
         args.func(args)

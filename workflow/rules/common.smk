@@ -3,7 +3,7 @@ from snakemake.utils import validate
 
 validate(config, os.path.join(workflow.basedir, "workflow", "schemas", "config.schema.yaml"))
 
-from vesiflow.cases import cases_from_config
+from vesiflow.runs.cases import cases_from_config
 
 CASES = {case.id: case for case in cases_from_config(config)}
 
@@ -26,7 +26,7 @@ def summary_files():
 
 
 def model_params(wildcards):
-    """The solver parameters (vesiflow.params.Params fields): the model and run sections."""
+    """The solver parameters (vesiflow.model.params.Params fields): the model and run sections."""
     return {**config.get("model", {}), **config.get("run", {})}
 
 

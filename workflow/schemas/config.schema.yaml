@@ -97,7 +97,7 @@ properties:
         description: nonlinear weights of the WENO5 transport (js = Jiang-Shu, the paper's; z = WENO-Z, Borges et al. 2008)
         enum: [js, z]
       filter_order:
-        description: order 2p of the low-pass filter of phi and r0 after each transport step (vesiflow.filtering; 0 = none, the paper's scheme, default)
+        description: order 2p of the low-pass filter of phi and r0 after each transport step (vesiflow.numerics.filtering; 0 = none, the paper's scheme, default)
         enum: [0, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24]
       filter_time:
         description: time scale of that filter; each step applies it with strength min(1, dt / filter_time)

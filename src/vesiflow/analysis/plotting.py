@@ -1,0 +1,183 @@
+"""Figures from datasets only (analysis layer: never imports the solver)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from vesiflow.grid import Grid
+from vesiflow.numerics import mesh
+
+__all__ = ["initial_shapes_figure", "phase_diagram", "shape_gallery", "time_series", "cross_sections"]
+
+_MARKERS = {"oblate": "o", "prolate": "s", "dumbbell": "^"}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def initial_shapes_figure(table: str | Path | xr.Dataset, path: str | Path) -> Path:
+    """Reduced bending energy against reduced volume of the initial shapes, and their x–z
+    cross-sections (zero level set), from the dataset of :func:`vesiflow.analysis.sweep.shapes_table`."""
+    plt = _pyplot()
+    ds = table if isinstance(table, xr.Dataset) else xr.load_dataset(table)
+    families = list(dict.fromkeys(ds.family.values.tolist()))
+    ncols = max(int((ds.family == f).sum()) for f in families)
+    fig = plt.figure(figsize=(3 + 1.6 * ncols, 2.2 + 1.6 * len(families)), constrained_layout=True)
+    grid = fig.add_gridspec(len(families), ncols + 2)
+    ax = fig.add_subplot(grid[:, :2])
+    for fam in families:
+        sel = ds.where(ds.family == fam, drop=True)
+        ax.plot(sel.tau_discrete, sel.energy, _MARKERS.get(fam, "x"), label=fam)
+    ax.set_xlabel(r"reduced volume $\tau$ (eq 28)")
+    ax.set_ylabel(r"reduced bending energy $e=\int H^2\,dS/16\pi$")
+    ax.legend()
+    ax.set_title("initial shapes")
+    for row, fam in enumerate(families):
+        sel = ds.where(ds.family == fam, drop=True)
+        for col in range(sel.sizes["case"]):
+            c = sel.isel(case=col)
+            a = fig.add_subplot(grid[row, 2 + col])
+            a.contour(ds.x, ds.z, c.phi_midplane.T, levels=[0.0], colors="k")
+            a.contourf(ds.x, ds.z, c.phi_midplane.T, levels=np.linspace(-0.3, 0.0, 7), cmap="Blues_r")
+            a.set_aspect("equal")
+            a.set_xticks([])
+            a.set_yticks([])
+            a.set_title(f"{fam} τ={float(c.tau_discrete):.3f}", fontsize=8)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _load(ds) -> xr.Dataset:
+    return ds if isinstance(ds, xr.Dataset) else xr.load_dataset(ds)
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
+def _by_tau(ds) -> tuple[np.ndarray, int, int]:
+    """Case order by final τ and a grid of panels (at most 5 columns) for them."""
+    order = np.argsort(ds.tau_final.values)
+    ncols = min(len(order), 5)
+    return order, int(np.ceil(len(order) / ncols)), ncols
+
+
+def phase_diagram(sweep, path) -> Path:
+    """Final reduced bending energy against final reduced volume, one marker per family; the
+    initial states as open markers; the axisymmetric reference branches (``branch_energy`` of
+    the sweep dataset, when it has them) as lines; cases whose ``band_resolved`` is false as
+    grey crosses (their e and τ are not reliable)."""
+    plt = _pyplot()
+    ds = _load(sweep)
+    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    if "branch_energy" in ds:
+        for br in ds.branch.values:
+            ax.plot(ds.tau_reference, ds.branch_energy.sel(branch=br), "-", lw=1, label=f"{br} (axisymmetric)")
+    resolved = ds.band_resolved.values.astype(bool) if "band_resolved" in ds else np.ones(ds.sizes["case"], bool)
+    for fam in dict.fromkeys(ds.family.values.tolist()):
+        sel = ds.isel(case=np.flatnonzero((ds.family.values == fam) & resolved))
+        if sel.sizes["case"] == 0:
+            continue
+        m = _MARKERS.get(fam, "x")
+        line, = ax.plot(sel.tau_final, sel.energy_final, m, label=f"{fam}, relaxed")
+        ax.plot(sel.tau_initial, sel.energy_initial, m, mfc="none", color=line.get_color(), alpha=0.6,
+                label=f"{fam}, initial")
+    if not resolved.all():
+        bad = ds.isel(case=np.flatnonzero(~resolved))
+        ax.plot(bad.tau_final, bad.energy_final, "x", color="0.5",
+                label="under-resolved (regularised and mesh τ differ by > 0.01)")
+    ax.set_xlabel(r"reduced volume $\tau$ (eq 28)")
+    ax.set_ylabel(r"reduced bending energy $e=\int H^2\,dS/16\pi$")
+    ax.legend(fontsize=8)
+    ax.set_title("phase diagram")
+    return _save(fig, path)
+
+
+def shape_gallery(sweep, path) -> Path:
+    """3D iso-surfaces φ = 0 of the final shapes (marching cubes), ordered by final τ."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    plt = _pyplot()
+    ds = _load(sweep)
+    order, nrows, ncols = _by_tau(ds)
+    fig = plt.figure(figsize=(2.6 * ncols, 2.8 * nrows), constrained_layout=True)
+    spacing = tuple(float(ds[c][1] - ds[c][0]) for c in "xyz")
+    # the cell-centred grid of the sweep (first centre at lower + h/2)
+    grid = Grid(ds.phi_final.shape[1:], lower=tuple(float(ds[a][0]) - 0.5 * h for a, h in zip("xyz", spacing)),
+                upper=tuple(float(ds[a][-1]) + 0.5 * h for a, h in zip("xyz", spacing)))
+    for k, i in enumerate(order):
+        c = ds.isel(case=int(i))
+        ax = fig.add_subplot(nrows, ncols, k + 1, projection="3d")
+        phi = c.phi_final.values.astype(np.float64)
+        if phi.min() < 0 < phi.max():
+            verts, faces = mesh.zero_level_mesh(phi, grid)
+            ax.add_collection3d(Poly3DCollection(verts[faces], facecolors="tab:red", linewidths=0, alpha=0.9,
+                                                 shade=True))
+        lim = (0, spacing[0] * phi.shape[0])
+        ax.set_xlim(lim), ax.set_ylim(lim), ax.set_zlim(lim)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_axis_off()
+        ax.set_title(f"{c.family.item()} τ={float(c.tau_final):.3f}\ne={float(c.energy_final):.3f}", fontsize=8)
+    return _save(fig, path)
+
+
+def time_series(sweep, path) -> Path:
+    """Reduced bending energy, area drift and volume drift against time for every case."""
+    plt = _pyplot()
+    ds = _load(sweep)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    for name, ax in zip(("energy", "area_drift", "volume_drift"), axes):
+        for i in range(ds.sizes["case"]):
+            c = ds.isel(case=i)
+            ax.plot(ds.time, c[name], lw=1, label=c.case.item())
+        ax.set_xlabel("time")
+        ax.set_ylabel(ds[name].attrs.get("long_name", name), fontsize=8)
+    axes[0].legend(fontsize=6, ncol=2)
+    return _save(fig, path)
+
+
+def cross_sections(sweep, path) -> Path:
+    """Mid-plane (y = 0.5) slices of the final pressure with the membrane (φ = 0) on top, as in
+    the paper's figures."""
+    plt = _pyplot()
+    ds = _load(sweep)
+    order, nrows, ncols = _by_tau(ds)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(2.6 * ncols, 2.6 * nrows), squeeze=False,
+                             constrained_layout=True)
+    for ax in axes.flat:
+        ax.set_axis_off()
+    for k, i in enumerate(order):
+        c = ds.isel(case=int(i))
+        ax = axes.flat[k]
+        p = c.pressure_midplane.values
+        vmax = float(np.abs(p).max()) or 1.0
+        ax.pcolormesh(ds.x, ds.z, p.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        ax.contour(ds.x, ds.z, c.phi_midplane.values.T, levels=[0.0], colors="k", linewidths=1)
+        ax.set_aspect("equal")
+        ax.set_title(f"{c.family.item()} τ={float(c.tau_final):.3f}", fontsize=8)
+    return _save(fig, path)
+
+
+#: The sweep's figures by name (``results/figures/<name>.png``), each drawn from ``sweep.nc`` alone.
+FIGURES = {
+    "phase_diagram": phase_diagram,
+    "shape_gallery": shape_gallery,
+    "time_series": time_series,
+    "cross_sections": cross_sections,
+}

@@ -1,0 +1,186 @@
+"""Typed model and run parameters with the paper's defaults (§3.1–3.2) and their validation.
+
+Every field is checked on construction; a bad value raises ``ValueError`` naming the field, the
+value and the allowed range. ``Params.from_dict`` refuses unknown keys.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Mapping
+
+__all__ = ["Params"]
+
+#: orders of :mod:`vesiflow.numerics.filtering` (kept here so that params imports no numerics)
+_FILTER_ORDERS = (0, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24)
+
+_CHOICES = {
+    "delta_form": ("renormalised", "eq21"),
+    "elastic_form": ("variational", "paper"),
+    "bending_form": ("eq27", "eq2", "variational"),
+    "transport_scheme": ("euler", "ssp-rk3"),
+    "weno_weights": ("js", "z"),
+    "boundary": ("wall", "periodic"),
+    "time_stepping": ("explicit", "stabilised"),
+    "net_force": ("removed", "kept"),
+    "filter_order": _FILTER_ORDERS,
+}
+
+# (lower, upper, lower_inclusive, upper_inclusive) for numeric fields; None = unbounded
+_RANGES = {
+    "Re": (0.0, None, False, False),
+    "We": (0.0, None, False, False),
+    "Wc": (0.0, None, False, False),
+    "alpha": (0.0, None, False, False),
+    "lam": (0.0, None, True, False),
+    "c0": (None, None, False, False),
+    "eps_cells": (0.5, 4.0, True, True),
+    "t_end": (0.0, None, False, False),
+    "dt": (0.0, None, False, False),
+    "dt_safety": (0.0, 1.0, False, True),
+    "filter_time": (0.0, None, False, False),
+    "cfl": (0.0, 1.0, False, True),
+    "output_interval": (0.0, None, False, False),
+    "diagnostics_every": (1, None, True, False),
+    "max_steps": (1, None, True, False),
+    "equilibrium_tol": (0.0, None, False, False),
+    "area_constraint": (0.0, None, True, False),
+    "checkpoint_every_steps": (1, None, True, False),
+    "checkpoint_every_seconds": (0.0, None, False, False),
+    "stabiliser_bending": (0.0, None, True, False),
+    "stabiliser_stretching": (0.0, None, True, False),
+    "dt_gain": (1.0, None, True, False),
+    "pinch_cells": (0.0, None, True, False),
+}
+
+
+#: fields that may be None although their default is not (None switches the feature off)
+_OPTIONAL = ("checkpoint_every_seconds",)
+
+
+def _range_text(lo, hi, lo_inc, hi_inc) -> str:
+    left = "(-inf" if lo is None else ("[" if lo_inc else "(") + f"{lo:g}"
+    right = "inf)" if hi is None else f"{hi:g}" + ("]" if hi_inc else ")")
+    return f"{left}, {right}"
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of a run. Defaults are the paper's (§3.2): Re = 0.01, We = 1e-4, Wc = 0.3,
+    α = λ = 1, c0 = 0, ε = 1.5 Δx, renormalised delta, zero-velocity walls.
+
+    Optional fields (``dt``, ``output_interval``, ``max_steps``, ``equilibrium_tol``) are ``None``
+    when unset: ``dt=None`` means the largest stable step (see the stepping module).
+
+    ``time_stepping``: ``"explicit"`` (the paper's scheme, dt ∝ Δx³) or ``"stabilised"``
+    (:mod:`vesiflow.model.stepping`): the fluid step carries the implicit term
+    ``dt (s5 (−Δ)^{5/2} + s3 (−Δ)^{3/2}) uⁿ⁺¹`` with ``s5 = stabiliser_bending · α/Wc`` and
+    ``s3 = stabiliser_stretching · λ/We``, the area constraint is implicit, and
+    ``dt = dt_safety · min(dt_gain · dt_bending, CFL)`` with a CFL rejection on uⁿ⁺¹. The
+    three stabiliser fields are ignored by the explicit scheme.
+
+    ``pinch_cells``: the run stops (``stop_reason`` "pinch at step …") when the thinnest part of the
+    vesicle or the narrowest gap between two of its sheets (:mod:`vesiflow.numerics.topology`) falls
+    below this many cells (0: never), and always when the Euler characteristic of the enclosed
+    region changes (the membrane punched through, pinched off or fused).
+
+    ``weno_weights``: the nonlinear weights of the WENO5 transport of φ and r0, ``"js"``
+    (Jiang & Shu 1996, the paper's scheme, default) or ``"z"`` (Borges et al. 2008, closer to the
+    optimal linear weights on smooth φ; :func:`vesiflow.numerics.transport.advect`).
+
+    ``filter_order``: order 2p of the low-pass filter applied to φ and r0 after every transport
+    step (:mod:`vesiflow.numerics.filtering`: transfer 1 − sin^{2p}(kΔx/2) per axis, which removes the
+    grid-scale wrinkles that the centred force stencils cannot see and that otherwise make the
+    energy rise near equilibrium); 0 = none (default: the paper's scheme exactly); 16 makes the
+    paper's ellipsoid at 32³ keep the energy law to t = 4.5 but erodes parts thinner than ~3
+    cells (README "Known limits"), so no configuration sets it. One of 0, 4, 6, …, 24.
+    ``filter_time``: its time scale τ_f (> 0, default 2e-3, the stabilised step at 32³ with
+    gain 1000): each step applies it with the strength σ = min(1, dt/τ_f), so that its effect
+    per unit time does not depend on the step.
+
+    ``bending_form``: ``"eq27"`` (default, the paper's intrinsic formula), ``"eq2"`` (its volumic
+    form) or ``"variational"`` (the exact discrete variation of the discrete bending energy,
+    :func:`vesiflow.numerics.forces.bending_variation`: for study only, it drives grid-scale motions
+    at ε = 1.5 Δx, see the :mod:`vesiflow.numerics.forces` docstring and :func:`vesiflow.numerics.forces.bending_force`).
+
+    ``net_force``: ``"removed"`` (default) subtracts from the membrane force its resultant,
+    spread along the membrane as ``δ_ε ∫F / ∫δ_ε``, so that the internal forces of the
+    membrane push the fluid with zero net force as the continuous ones do; ``"kept"`` leaves
+    the discrete force as it is (the centred eq-27 bending force has a resultant of up to 7 %
+    of Σ|F| per component on irregular shapes, and the paper's ellipsoid then swims through
+    the box).
+    """
+
+    Re: float = 0.01
+    We: float = 1e-4
+    Wc: float = 0.3
+    alpha: float = 1.0
+    lam: float = 1.0
+    c0: float = 0.0
+    eps_cells: float = 1.5
+    delta_form: str = "renormalised"
+    elastic_form: str = "variational"
+    bending_form: str = "eq27"
+    transport_scheme: str = "euler"
+    weno_weights: str = "js"
+    filter_order: int = 0
+    filter_time: float = 2.0e-3
+    boundary: str = "wall"
+    time_stepping: str = "explicit"
+    t_end: float = 4.5
+    dt: float | None = None
+    dt_safety: float = 0.5
+    cfl: float = 0.5
+    output_interval: float | None = None
+    diagnostics_every: int = 10
+    max_steps: int | None = None
+    equilibrium_tol: float | None = None
+    area_constraint: float = 0.0
+    checkpoint_every_steps: int | None = None
+    checkpoint_every_seconds: float | None = 300.0
+    stabiliser_bending: float = 0.3
+    stabiliser_stretching: float = 0.1
+    dt_gain: float = 100.0
+    pinch_cells: float = 1.0
+    net_force: str = "removed"
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "filter_order":
+                if isinstance(value, bool) or value not in _FILTER_ORDERS:
+                    raise ValueError(f"filter_order = {value!r} is not allowed; choose one of {_FILTER_ORDERS} (0: no filter)")
+                object.__setattr__(self, f.name, int(value))
+                continue
+            if f.name in _CHOICES:
+                if value not in _CHOICES[f.name]:
+                    raise ValueError(f"{f.name} = {value!r} is not allowed; choose one of {_CHOICES[f.name]}")
+                continue
+            if value is None:
+                if f.default is not None and f.name not in _OPTIONAL:
+                    raise ValueError(f"{f.name} must be set (no default of None)")
+                continue
+            lo, hi, lo_inc, hi_inc = _RANGES[f.name]
+            integer = f.name in ("diagnostics_every", "max_steps", "checkpoint_every_steps")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and int(value) != value):
+                kind = "an integer" if integer else "a number"
+                raise ValueError(f"{f.name} must be {kind}, got {value!r}")
+            ok = math.isfinite(value)
+            ok = ok and (lo is None or (value >= lo if lo_inc else value > lo))
+            ok = ok and (hi is None or (value <= hi if hi_inc else value < hi))
+            if not ok:
+                raise ValueError(f"{f.name} = {value!r} is out of range; allowed {_range_text(lo, hi, lo_inc, hi_inc)}")
+            object.__setattr__(self, f.name, int(value) if integer else float(value))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any] | None) -> "Params":
+        d = dict(d or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {unknown}; known parameters are {sorted(known)}")
+        return cls(**d)

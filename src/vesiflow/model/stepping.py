@@ -1,0 +1,548 @@
+"""Coupled time stepping of the fluid–membrane model (paper §3.1) and its time-step control.
+
+One explicit step from (φⁿ, uⁿ, pⁿ) — the paper's scheme:
+
+1. membrane geometry and forces at φⁿ: ``F = F_c/Wc + F_e/We`` (+ the optional global area
+   constraint), cell-centred (:mod:`vesiflow.numerics.forces`, renormalised delta of §3.1);
+2. fluid: ``uⁿ⁺¹, pⁿ⁺¹`` from the projection step of :class:`vesiflow.numerics.fluid.FluidSolver`
+   (implicit diffusion, FFT pressure);
+3. transport: ``φⁿ⁺¹ = φⁿ − dt uⁿ⁺¹·∇φⁿ`` by WENO5 with explicit Euler (§3.1; SSP-RK3 as an
+   option), with uⁿ⁺¹ averaged from the faces to the cell centres. The reference stretch r0
+   (variational elastic force) is advected alike. No redistancing.
+
+Stabilised scheme (``time_stepping="stabilised"``)
+-------------------------------------------------
+The explicit membrane forces limit dt to ``∝ Δx³`` (bending) and ``∝ Δx`` (stretching), see
+below. The stabilised scheme keeps the forces of step 1 explicit, as in the paper, and adds to
+the left of the momentum equation the implicit linear term
+
+    dt · (s5 (−Δ_h)^{5/2} + s3 (−Δ_h)^{3/2}) uⁿ⁺¹,   s5 = stabiliser_bending · α/Wc,
+                                                      s3 = stabiliser_stretching · λ/We,
+
+the fractional powers taken mode by mode in the DST bases in which the Helmholtz solve is
+already diagonal (:class:`~vesiflow.numerics.fluid.FluidSolver`, no extra transform). Why these powers:
+linearised about a flat membrane, a normal mode of wavenumber q feels the bending force
+``(α/Wc) q⁴ X`` and the Stokes flow answers a surface force f with the velocity ``f/(4q)``; the
+explicit step is stable only while ``dt (α/Wc) q³/4 < 2``, hence ``dt ∝ Δx³``. A volume operator
+with the symbol ``dt s |k|^{2m}`` adds to the surface resistance ``4q`` a term ``∝ dt s q^{2m−1}``:
+m = 5/2 matches the bending stiffness ``q⁴`` at every q (the step is then stable at every dt once
+s5 exceeds ``(2/15π) α/Wc ≈ 0.042 α/Wc`` in this model), m = 3/2 the stretching stiffness
+``q²``. It is the linearised backward-Euler correction ``F(φⁿ⁺¹) ≈ F(φⁿ) − dt K uⁿ⁺¹`` with the
+membrane stiffness K replaced by an isotropic volume operator of the same scaling: it vanishes
+with the velocity, so the steady states (u = 0, ``F = ∇p``) are the explicit scheme's, and it is
+a consistent O(dt) perturbation of the transient. The damping form ``uⁿ⁺¹`` rather than
+``uⁿ⁺¹ − uⁿ`` makes every linear mode decay monotonically (no oscillating velocity memory).
+
+The global area constraint (a rank-one stiffness ``κ/S0 · g gᵀ`` with ``g = H δ n``) is taken
+implicitly instead: ``S^{n+1} ≈ Sⁿ + dt ⟨g, uⁿ⁺¹⟩`` gives ``uⁿ⁺¹ = u₀ − (κ dt/S0) X w`` with ``u₀``
+the step with the explicit constraint force, ``w`` the fluid response to g (one more fluid
+solve) and ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). With the
+constraint force left explicit, κ = 1e6 at 100× the explicit dt goes unstable (32³ prolate:
+total energy 196 → 337 by t = 0.017, max|u| 190). Time step: ``dt = dt_safety · min(dt_gain · dt_bending,
+cfl Δx / max|uⁿ|)``, and a step whose new velocity violates the CFL condition is redone with
+``dt_safety · cfl Δx / max|uⁿ⁺¹|`` (a fluid step only: the forces depend on φⁿ).
+
+Defaults ``stabiliser_bending = 0.3``, ``stabiliser_stretching = 0.1``, ``dt_gain = 100``.
+Measured (prolate τ = 0.9, R0 = 0.2, paper parameters, 200 adaptive steps, "stable" = finite,
+max|u| not growing, total energy never up by more than 1e-3 between samples 10 steps apart):
+with ``stabiliser_stretching = 0`` the largest stable gain is 143 at 24³ and 311 at 32³
+(a low-q stretching limit near dt ≈ 7e-4); with 0.1 every gain tried up to 61440 is stable
+at 24³ and 32³ (dt then CFL-limited). ``bench/stabilised.py`` compares the two schemes.
+Longer runs (README, "Time stepping"): the paper's dumbbell and ellipsoid at 64³ (gain 1000)
+run to t = 4.5 (the ellipsoid in 16.4 min; with the bending force's resultant kept,
+``Params.net_force``, it swims through the box and blows up at t = 4.216); the
+32³ prolate without area constraint (gain 100) turns unstable after t ≈ 0.66, earlier with a
+smaller dt — a spatial defect of the bending force (``bench/energy_budget.py``), not of the
+time stepping. The stabiliser slows every velocity mode of wave number k by the factor
+1 + dt (s5 k³ + s3 k) (≈ 4 at the shape scale of the paper's 64³ cases): transients are
+slower, equilibria unchanged.
+
+The geometry and forces of step 1 are evaluated on the bounding box of the membrane band
+|φ| ≤ ε|∇φ| grown by ``BOX_MARGIN`` = 4 cells and scattered into the full array
+(:class:`BandGeometry`): the result is the full-grid one to round-off (it is bit-identical in
+the tests), at a cost proportional to the box (at 64³ the paper's ellipsoid box is 29 % of the
+grid). The diagnostics reuse the geometry of the state they measure, which the next step
+then finds in :meth:`Stepper.geometry`'s cache.
+
+Cost (``bench/step.py``, paper ellipsoid, paper parameters, median ms per step on the shared
+2-core machine, load average 1.3–1.7 while measured)::
+
+    N      step    forces   fluid   transport (φ and r0)   | full-grid forces
+    32     13.4     7.0      4.2      2.0                 |  11.7 (7.6 forces)
+    64     50.7    18.1     21.7      9.9                 |  95.9 (53.7)
+    128   371     121      178       68                   | 1228 (860)
+
+Since the band box is found from the sign-change box (:func:`band_box`, 16 → 3 ms at 64³):
+10.1 ms at 32³ (forces 5.6, fluid 2.8, transport 1.3) and 47.8 ms at 64³ (17.4, 20.7, 9.2),
+measured with another run on one of the two cores; the stabilised step 49.5 ms at 64³. With
+the Numba force kernels (:mod:`vesiflow.numerics._force_kernels`), on the idle machine whose speed
+still varies by ~1.5× from run to run: 9–11 ms at 32³ (forces 3.9–5.6) and 31–44 ms at 64³
+(forces 9.5–12, fluid 13–23, transport 6–9; least single step 25.5 ms), against 45–53 ms with
+the numpy forces (18.8–24.6) in alternated runs; the stabilised step 28.5–42 ms.
+
+The fluid step (FluidSolver, ``bench/fluid.py``) is at its FFTW floor: eight 3-D r2r
+transforms of ~1.2–2 ms each at 64³ (six for the three velocity Helmholtz solves, two for the
+pressure), 13–21 ms with the scaling kernels; FFTW_PATIENT plans were not faster. Until then
+the 25 ms/step target at 64³ was reached only on the least loaded steps. Since :func:`band_box`
+became one Numba kernel (:mod:`vesiflow.model._band_kernels`; 3.2 → 0.8 ms with the near mask it
+hands to the box geometry) the median meets it in the machine's quiet spells: 22–26 ms at 64³
+(median of 40–60 steps; least step 19.5 ms), 33–43 ms in its slow ones. The filter of ``filter_order`` adds
+1.6–2.5 ms per field (φ, r0) at 64³.
+
+Time-step limits (explicit membrane forces)
+-------------------------------------------
+``dt = dt_safety · min(dt_bending, dt_stretching, dt_cfl)`` with
+
+* bending:     ``dt_bending    = C_BENDING · Δx³ · Wc / α``,     ``C_BENDING = 0.5``
+* stretching:  ``dt_stretching = C_STRETCHING · Δx · We / λ``,   ``C_STRETCHING = 30``
+* advection:   ``dt_cfl = cfl · Δx / max|u|`` (WENO5 + Euler).
+
+The viscosity is 1; a configured ``dt`` above ``dt_safety·min(dt_bending, dt_stretching)`` is
+refused with a message that gives the limit.
+
+Calibration (``bench/dt_limits.py``): bisection on a fixed dt for the largest dt at which 200
+steps from a relaxing prolate (τ = 0.9, R0 = 0.2, u = 0, Re = 0.01) stay finite, keep max|u|
+bounded and never increase the total energy (relative 1e-6 between samples 10 steps apart);
+bracket 2 %. Bending regime λ = 0, Wc = 0.3; stretching regime We = 1e-4, λ = 1 with a weak
+bending drive Wc = 1e3; the paper's parameters for the record (C in units of Δx³Wc/α)::
+
+    N     bending C_b    stretching C_s    paper (dt_max)
+    16    0.613          41.0              4.39e-5   (C_b 0.59)
+    24    0.626          38.4              1.33e-5   (C_b 0.61)
+    32    0.640          36.8              5.73e-6   (C_b 0.63)
+    48    0.668          35.2              1.81e-6   (C_b 0.67)
+    24, 800 steps: C_b 0.600, C_s 36.8 (a longer horizon lowers them by 4 %)
+
+C_b is flat in N (the Δx³ law holds); C_s falls slowly (≈ Δx^-0.14 on top of Δx; extrapolated
+≈ 34 at 64³, 31 at 128³). The constants are rounded down below the 800-step values. At
+Re = 0.001, N = 16 the bending C_b is 0.53 (against 0.61 at Re = 0.01): the limits are nearly,
+not exactly, Re-independent at the paper's Re. The paper's parameters are bending-limited at
+every N measured (their dt_max is within 3 % of the bending-only one), so at 64³ the step is
+``0.5 · 0.5 · Δx³ · 0.3 ≈ 2.9e-7`` — the prototype's 2e-6 quoted in issue 4 (C_b = 2.2) was not
+reproduced on this scheme: here it is unstable at every N ≥ 16.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vesiflow.grid import MIN_CELLS, Grid
+from vesiflow.model import _band_kernels
+from vesiflow.model.params import Params
+from vesiflow.numerics import (
+    _force_kernels,
+    _stencils,
+    filtering,
+    fluid,
+    forces,
+    integrals,
+    regularization,
+    transport,
+)
+
+__all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
+           "remove_resultant",
+           "membrane_force", "stabiliser_coefficients", "time_step_limits"]
+
+#: Measured explicit stability constants (see the module docstring and bench/dt_limits.py).
+C_BENDING = 0.5
+C_STRETCHING = 30.0
+
+#: Cells between the band's bounding box and the edge of the box on which the forces are
+#: evaluated (see :func:`band_box`): the eq-27 bending force at a band cell reads φ up to 4
+#: cells away (Hessian of A'(H), H from the Hessian of φ).
+BOX_MARGIN = 4
+#: Cells next to an interior box edge whose values differ from the full-grid evaluation (the
+#: one-sided edge stencils reach this far into the variational elastic force); they are not
+#: scattered back. BOX_MARGIN − EDGE_CELLS = 1 cell around the band is scattered, the support of
+#: the variational elastic force (Dᵀ spreads the band by one cell).
+EDGE_CELLS = 3
+#: At most this many CFL retries of one adaptive step (each divides dt by ≥ 1/dt_safety).
+MAX_REJECTIONS = 8
+
+
+@dataclass
+class State:
+    """The full state of a run. ``u``: three face arrays (see :mod:`vesiflow.numerics.fluid`);
+    ``phi``, ``p``, ``r0``: ``grid.shape``; ``r0`` is None unless the elastic force uses an
+    advected reference stretch."""
+
+    phi: np.ndarray
+    u: tuple
+    p: np.ndarray
+    t: float = 0.0
+    step: int = 0
+    r0: np.ndarray | None = None
+    extras: dict = field(default_factory=dict)
+
+
+def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0) -> dict:
+    """The time-step limits (before ``dt_safety``).
+
+    ``time_stepping="explicit"``: ``{"bending", "stretching", "cfl"}`` of the module docstring;
+    ``"stabilised"``: ``{"stabilised", "cfl"}`` with ``stabilised = dt_gain · dt_bending``
+    (the stabiliser lifts both membrane limits, see :func:`stabiliser_coefficients`).
+    """
+    h = grid.dx
+    bending = C_BENDING * h ** 3 * params.Wc / params.alpha
+    cfl = params.cfl * h / max_speed if max_speed > 0 else math.inf
+    if params.time_stepping == "stabilised":
+        return {"stabilised": params.dt_gain * bending, "cfl": cfl}
+    return {
+        "bending": bending,
+        "stretching": C_STRETCHING * h * params.We / params.lam if params.lam > 0 else math.inf,
+        "cfl": cfl,
+    }
+
+
+def stabiliser_coefficients(params: Params) -> tuple[float, float]:
+    """``(s5, s3)`` of the implicit stabilising term of the fluid step
+    (:class:`~vesiflow.numerics.fluid.FluidSolver`): ``s5 = stabiliser_bending · α/Wc``,
+    ``s3 = stabiliser_stretching · λ/We``; ``(0, 0)`` for the explicit scheme."""
+    if params.time_stepping != "stabilised":
+        return 0.0, 0.0
+    s3 = params.stabiliser_stretching * params.lam / params.We
+    return params.stabiliser_bending * params.alpha / params.Wc, s3
+
+
+# =====================================================================================
+# the band box
+# =====================================================================================
+def band_mask(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renormalised") -> np.ndarray:
+    """Cells where δ_ε can be non-zero: near a sign change of φ
+    (:func:`vesiflow.numerics.regularization.near_interface`) and |φ| ≤ ε|∇φ| (renormalised, |∇φ| by
+    the same centred stencil as the forces) or |φ| ≤ ε (eq21)."""
+    near = regularization.near_interface(phi, regularization.interface_reach(grid, eps))
+    if delta_form == "eq21":
+        return near & (np.abs(phi) <= eps)
+    g = _stencils.gradient(phi, grid.spacing)
+    norm = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
+    return near & (np.abs(phi) <= eps * np.maximum(norm, 1e-12))
+
+
+def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renormalised",
+             margin: int = BOX_MARGIN) -> tuple | None:
+    """``(lo, hi)`` index bounds (per axis, hi exclusive) of the band's bounding box grown by
+    ``margin`` cells, clipped to the grid and at least :data:`vesiflow.grid.MIN_CELLS` wide;
+    None when the band is empty.
+
+    The band is :func:`band_mask`, found cell for cell by one Numba kernel
+    (:func:`vesiflow.model._band_kernels.band_bounds`: the sign changes, their dilation by the
+    :func:`~vesiflow.numerics.regularization.interface_reach` cube on the box of the sign changes only,
+    and the test |φ| ≤ ε|∇φ| on the dilated cells), 0.8 ms at 64³ against 2.4 ms for the
+    numpy masks on the sign-change box (and 0.75 ms more for the box geometry's near mask,
+    which it now receives)."""
+    return _band_box_and_near(phi, grid, eps, delta_form, margin)[0]
+
+
+def _band_box_and_near(phi, grid, eps, delta_form="renormalised", margin=BOX_MARGIN):
+    """:func:`band_box` and the full-grid :func:`~vesiflow.numerics.regularization.near_interface` mask
+    (boolean, ``grid.shape``) that it computed on the way."""
+    phi = np.ascontiguousarray(phi, dtype=np.float64)
+    near = np.empty(grid.shape, dtype=np.uint8)
+    reach = regularization.interface_reach(grid, eps)
+    axes = _force_kernels.axes(grid.shape, grid.spacing)
+    lo_b, hi_b = _band_kernels.band_bounds(phi, axes, float(eps), reach, delta_form != "eq21", near)
+    near = near.view(bool)
+    if hi_b[0] == 0:
+        return None, near
+    lo, hi = [], []
+    for a in range(3):
+        n = grid.shape[a]
+        i0, i1 = max(int(lo_b[a]) - margin, 0), min(int(hi_b[a]) + margin, n)
+        while i1 - i0 < MIN_CELLS and (i0 > 0 or i1 < n):
+            i0, i1 = max(i0 - 1, 0), min(i1 + 1, n)
+        lo.append(i0)
+        hi.append(i1)
+    return (tuple(lo), tuple(hi)), near
+
+
+class BandGeometry:
+    """:class:`~vesiflow.numerics.forces.MembraneGeometry` evaluated on the box around the membrane band
+    (:func:`band_box`) instead of the whole grid, with the results scattered back.
+
+    Why it is exact: every field the forces and energies use at a cell reads φ at most
+    ``BOX_MARGIN`` = 4 cells away (bending: H at distance 2 through the Hessian of φ, then the
+    Hessian of A'(H); variational elastic: |∇φ| at distance 1, then Dᵀ). Inside the box and
+    at least ``EDGE_CELLS`` = 3 cells from an interior box edge the stencils are the full
+    grid's ones (at a box edge that lies on a wall they are the same one-sided wall stencils),
+    and the forces vanish outside one cell around the band, which lies in that region. So the
+    scattered force equals the full-grid one up to the round-off of the box grid's spacing
+    (tests/test_stepping.py checks it). ``box=False`` evaluates on the full grid.
+
+    Attributes: ``geometry`` (the MembraneGeometry on the box), ``grid`` (the full grid),
+    ``slices`` (the box in the full grid), ``r0`` (the box's reference stretch or None).
+    """
+
+    def __init__(self, phi: np.ndarray, grid: Grid, params: Params, r0=None, box: bool = True):
+        self.grid, self.params = grid, params
+        self.phi = phi
+        eps = params.eps_cells * grid.dx
+        bounds, near = _band_box_and_near(phi, grid, eps, params.delta_form) if box else (None, None)
+        if bounds is None or bounds == ((0, 0, 0), grid.shape):
+            self.slices = (slice(None),) * 3
+            self.inner = (slice(None),) * 3
+            self.box_grid = grid
+            sub_phi = phi
+            self.r0 = r0
+            sub_near = near
+        else:
+            lo, hi = bounds
+            h = grid.spacing
+            self.slices = tuple(slice(a, b) for a, b in zip(lo, hi))
+            self.box_grid = Grid(tuple(b - a for a, b in zip(lo, hi)),
+                                 lower=tuple(grid.lower[k] + lo[k] * h[k] for k in range(3)),
+                                 upper=tuple(grid.lower[k] + hi[k] * h[k] for k in range(3)))
+            # scatter only what is exact: drop EDGE_CELLS next to every box edge inside the grid
+            self.inner = tuple(slice(EDGE_CELLS if lo[k] > 0 else 0,
+                                     (hi[k] - lo[k]) - (EDGE_CELLS if hi[k] < grid.shape[k] else 0))
+                               for k in range(3))
+            sub_phi = np.ascontiguousarray(phi[self.slices])
+            self.r0 = None if r0 is None else np.ascontiguousarray(r0[self.slices])
+            sub_near = np.ascontiguousarray(near[self.slices])
+        self.geometry = forces.MembraneGeometry(sub_phi, self.box_grid, eps=eps, delta=params.delta_form,
+                                                near=sub_near)
+
+    @property
+    def box_shape(self) -> tuple:
+        return self.box_grid.shape
+
+    def integrate(self, f: np.ndarray) -> float:
+        """∫ f dx over the box (f on the box; equal to the full-grid sum when f vanishes outside)."""
+        return float(np.sum(f) * self.grid.cell_volume)
+
+    def area_estimate(self) -> float:
+        """S = ∫ δ_ε dx (uncorrected), the area of the area constraint."""
+        return self.integrate(self.geometry.delta_field)
+
+    def membrane_forces(self) -> tuple[np.ndarray, np.ndarray | float]:
+        """``(F_c/Wc, F_e/We)`` on the box, each ``(3, *box_shape)`` (F_e is 0 when λ = 0)."""
+        p, geo, bg = self.params, self.geometry, self.box_grid
+        bending = forces.bending_force(None, bg, p.alpha, p.c0, form=p.bending_form, geometry=geo) / p.Wc
+        if p.lam <= 0:
+            return bending, 0.0
+        return bending, forces.elastic_force(None, bg, p.lam, form=p.elastic_form, r0=self.r0, geometry=geo) / p.We
+
+    def box_force(self, reference_area: float | None = None) -> np.ndarray:
+        """``F_c/Wc + F_e/We`` (+ the area constraint, less the resultant when
+        ``net_force == "removed"``) on the box, ``(3, *box_shape)``."""
+        p = self.params
+        bending, elastic = self.membrane_forces()
+        total = bending + elastic
+        if p.area_constraint > 0:
+            if reference_area is None:
+                raise ValueError("area_constraint needs the reference area S0")
+            s = self.area_estimate()
+            total -= (p.area_constraint * (s / reference_area - 1.0)) * self.area_gradient()
+        if p.net_force == "removed":
+            total = remove_resultant(total, self.geometry.delta_field)
+        return total
+
+    def area_gradient(self) -> np.ndarray:
+        """``H δ_ε n`` on the box, ``(3, *box_shape)``: the shape gradient of the area
+        (dS/dt = ∫ H u·n ds), the direction of the area-constraint force."""
+        geo = self.geometry
+        return (geo.H * geo.delta_field) * geo.n
+
+    def scatter(self, box_field: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The full-grid field that is ``box_field`` on the exact part of the box and 0 elsewhere."""
+        lead = box_field.shape[:-3]
+        if out is None:
+            out = np.zeros(lead + self.grid.shape)
+        else:
+            out[...] = 0.0
+        if self.slices == (slice(None),) * 3:
+            out[...] = box_field
+            return out
+        full_inner = tuple(slice(s.start + i.start, s.start + i.stop) for s, i in zip(self.slices, self.inner))
+        out[(Ellipsis,) + full_inner] = box_field[(Ellipsis,) + self.inner]
+        return out
+
+    def energies(self) -> dict:
+        """Regularised bending and elastic energies and ∫H²δ on the box (the band lies inside)."""
+        p, geo, bg = self.params, self.geometry, self.box_grid
+        e_b = forces.bending_energy(None, bg, p.alpha, p.c0, geometry=geo)
+        e_e = forces.elastic_energy(None, bg, p.lam, r0=self.r0, geometry=geo) if p.lam > 0 else 0.0
+        return {"bending": e_b, "elastic": e_e,
+                "willmore": self.integrate(geo.H ** 2 * geo.delta_field)}
+
+
+def remove_resultant(force: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """``force − δ (Σ force / Σ δ)`` per component: the force less its resultant, spread along
+    the membrane with the weight δ_ε (``force`` ``(3, *shape)``, ``delta`` ``shape``); the
+    force itself when δ vanishes everywhere. Internal membrane forces have no resultant in the
+    continuous model; the discrete bending force of eq 27 has one (``Params.net_force``)."""
+    weight = float(delta.sum())
+    if weight <= 0:
+        return force
+    net = force.reshape(3, -1).sum(axis=1) / weight
+    return force - net[:, None, None, None] * delta
+
+
+def membrane_force(phi: np.ndarray, grid: Grid, params: Params, r0=None,
+                   reference_area: float | None = None, *, box: bool = True) -> tuple[np.ndarray, BandGeometry]:
+    """``F = F_c/Wc + F_e/We`` (+ area constraint), shape ``(3, *grid.shape)``, and the
+    :class:`BandGeometry` used (its ``.geometry`` is the MembraneGeometry of the box).
+
+    ``box=True`` (default) evaluates the geometry and forces on the box around the band only
+    (identical to the full-grid evaluation up to round-off, :class:`BandGeometry`);
+    ``box=False`` on the whole grid.
+
+    Area constraint (``params.area_constraint = κ > 0``, needs ``reference_area`` S0): the
+    global energy ``(κ/2) S0 (S/S0 − 1)²`` with S = ∫δ_ε, whose force is the uniform tension
+    ``−κ (S/S0 − 1) H n δ_ε`` (shape derivative of the area, ∫H u·n ds).
+    """
+    bg = BandGeometry(phi, grid, params, r0, box=box)
+    return bg.scatter(bg.box_force(reference_area)), bg
+
+
+class Stepper:
+    """Advances a :class:`State` by the explicit scheme of the module docstring.
+
+    Holds the :class:`~vesiflow.numerics.fluid.FluidSolver` (FFTW plans made once here). ``box``:
+    evaluate the membrane forces on the band box (default, see :class:`BandGeometry`).
+    ``timings``: a dict to which :meth:`step` adds the seconds spent in ``"forces"`` (geometry
+    + forces), ``"fluid"``, ``"transport"`` (φ and r0) and ``"filter"`` (the low-pass filter of
+    φ and r0, :mod:`vesiflow.numerics.filtering`, when ``params.filter_order`` > 0).
+    """
+
+    def __init__(self, grid: Grid, params: Params, threads: int | None = None,
+                 reference_area: float | None = None, box: bool = True, timings: dict | None = None):
+        self.grid = grid
+        self.params = params
+        self.fluid = fluid.FluidSolver(grid, params.Re, boundary=params.boundary, threads=threads,
+                                       stabiliser=stabiliser_coefficients(params))
+        self.periodic = params.boundary == "periodic"
+        self.reference_area = reference_area
+        self.box = box
+        self.timings = timings
+        self.last_geometry: BandGeometry | None = None
+        self.last_force: np.ndarray | None = None
+        self.last_dt: float | None = None
+        #: steps shortened by the CFL rejection rule (stabilised, adaptive dt)
+        self.rejections = 0
+        self._cache: tuple | None = None
+        #: the low-pass filter of φ and r0 after each transport step (None: filter_order 0)
+        self.lowpass = (filtering.LowPass(grid.shape, params.filter_order, periodic=self.periodic)
+                        if params.filter_order else None)
+
+    def initial_state(self, phi: np.ndarray) -> State:
+        phi = np.ascontiguousarray(phi, dtype=np.float64)
+        if not np.all(np.isfinite(phi)):
+            raise ValueError("phi0 has non-finite values")
+        r0 = None
+        if self.params.elastic_form == "variational":
+            r0 = forces.MembraneGeometry(phi, self.grid).norm.copy()
+        if self.reference_area is None:
+            self.reference_area = integrals.area(phi, self.grid, corrected=False)
+        return State(phi=phi, u=self.fluid.zeros_velocity(), p=np.zeros(self.grid.shape), r0=r0)
+
+    def geometry(self, state: State) -> BandGeometry:
+        """The :class:`BandGeometry` of ``state.phi`` (cached: the diagnostics and the next step
+        share it)."""
+        c = self._cache
+        if c is not None and c[0] is state.phi and c[1] is state.r0:
+            return c[2]
+        geo = BandGeometry(state.phi, self.grid, self.params, state.r0, box=self.box)
+        self._cache = (state.phi, state.r0, geo)
+        return geo
+
+    def stable_dt(self, state: State) -> float:
+        """``dt_safety · min`` of the limits (:func:`time_step_limits`) at the current velocity."""
+        speed = float(max(np.abs(c).max() for c in state.u))
+        return self.params.dt_safety * min(time_step_limits(self.grid, self.params, speed).values())
+
+    def dt_bound(self) -> float:
+        """``dt_safety ·`` the membrane limit (explicit: ``min(dt_bending, dt_stretching)``;
+        stabilised: ``dt_gain · dt_bending``): the largest fixed dt accepted."""
+        lim = time_step_limits(self.grid, self.params)
+        lim.pop("cfl")
+        return self.params.dt_safety * min(lim.values())
+
+    def check_dt(self, dt: float) -> None:
+        """Refuse a fixed ``dt`` above the membrane stability limit, naming the limit."""
+        lim = time_step_limits(self.grid, self.params)
+        lim.pop("cfl")
+        bound = self.dt_bound()
+        if dt > bound:
+            parts = ", ".join(f"{k} {v:.3e}" for k, v in lim.items())
+            raise ValueError(
+                f"dt = {dt:.3e} exceeds the {self.params.time_stepping} stability limit {bound:.3e} "
+                f"(dt_safety {self.params.dt_safety} x min({parts})) for N = {self.grid.shape}")
+
+    def _lap(self, name: str, t0: float) -> float:
+        t1 = _time.perf_counter()
+        if self.timings is not None:
+            self.timings[name] = self.timings.get(name, 0.0) + (t1 - t0)
+        return t1
+
+    def _fluid_step(self, state, geo, force, dt):
+        """``(uⁿ⁺¹, pⁿ⁺¹)`` of the fluid step; stabilised with an area constraint, the constraint
+        is taken implicitly (see the module docstring): a rank-one correction along the
+        response ``w`` to the area gradient ``g = H δ n``."""
+        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        kappa = self.params.area_constraint
+        if self.params.time_stepping != "stabilised" or kappa <= 0:
+            return u, p
+        g = geo.scatter(geo.area_gradient())
+        w, pw = self.fluid.step(self.fluid.zeros_velocity(), g, dt, p=np.zeros(self.grid.shape))
+        self.fluid.pressure = p
+        gf = fluid.centers_to_faces(g, self.params.boundary)
+        g_u = sum(float(np.vdot(a, b)) for a, b in zip(gf, u))
+        g_w = sum(float(np.vdot(a, b)) for a, b in zip(gf, w))
+        c = kappa * dt * self.grid.cell_volume / self.reference_area
+        x = c * g_u / (1.0 + c * g_w)          # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
+        u = tuple(a - x * b for a, b in zip(u, w))
+        p = p - x * pw
+        self.fluid.pressure = p
+        return u, p
+
+    def _cfl_rejection(self, state, geo, force, dt, u, p):
+        """Redo the fluid step with a smaller dt while ``dt · max|uⁿ⁺¹| > cfl · Δx`` (the
+        velocity that transports φ, not the old one that chose dt); the forces depend on φⁿ
+        only, so a retry costs one fluid step. Returns the accepted ``(dt, u, p)``."""
+        h = self.grid.dx
+        for _ in range(MAX_REJECTIONS):
+            speed = float(max(np.abs(c).max() for c in u))
+            if not math.isfinite(speed) or dt * speed <= self.params.cfl * h * (1 + 1e-12):
+                break
+            dt = self.params.dt_safety * self.params.cfl * h / speed
+            self.rejections += 1
+            u, p = self._fluid_step(state, geo, force, dt)
+        return dt, u, p
+
+    def step(self, state: State, dt: float, adaptive: bool | None = None) -> State:
+        """One step of size at most ``dt``; returns the new state (the old arrays are not
+        modified). ``adaptive`` (default: stabilised stepping without a fixed ``params.dt``):
+        reject and shorten the step until it satisfies the CFL condition with the new velocity
+        (:meth:`_cfl_rejection`). The step taken is ``new.t − state.t`` (also :attr:`last_dt`)."""
+        t0 = _time.perf_counter()
+        geo = self.geometry(state)
+        force = geo.scatter(geo.box_force(self.reference_area))
+        self.last_geometry, self.last_force = geo, force
+        t0 = self._lap("forces", t0)
+        u, p = self._fluid_step(state, geo, force, dt)
+        if adaptive is None:
+            adaptive = self.params.time_stepping == "stabilised" and self.params.dt is None
+        if adaptive:
+            dt, u, p = self._cfl_rejection(state, geo, force, dt, u, p)
+        self.last_dt = dt
+        t0 = self._lap("fluid", t0)
+        v = fluid.faces_to_centers(u)
+        scheme, weights = self.params.transport_scheme, self.params.weno_weights
+        phi = transport.advect(state.phi, v, self.grid, dt, scheme, periodic=self.periodic, weights=weights)
+        r0 = None
+        if state.r0 is not None:
+            r0 = transport.advect(state.r0, v, self.grid, dt, scheme, periodic=self.periodic, weights=weights)
+        t0 = self._lap("transport", t0)
+        if self.lowpass is not None:   # in place: phi and r0 are this step's new arrays
+            sigma = min(1.0, dt / self.params.filter_time)
+            self.lowpass(phi, out=phi, strength=sigma)
+            if r0 is not None:
+                self.lowpass(r0, out=r0, strength=sigma)
+            self._lap("filter", t0)
+        return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=state.extras)

@@ -1,0 +1,141 @@
+"""Checkpoints: the full state of a run, written atomically, matched to its inputs on resume.
+
+A checkpoint holds φ, the face velocities, p, r0, t, the step number, the diagnostics and
+snapshots recorded so far, and a *fingerprint* of what the run depends on: the initial level
+set, the grid and every parameter except those that only say how far to go (``t_end``,
+``max_steps``, ``equilibrium_tol``), so that a finished run can be extended. A checkpoint whose
+fingerprint differs is refused with a message, never silently reused.
+
+Files are numpy ``.npz`` archives (no pickles) written to a temporary name in the same
+directory, flushed to disk and renamed, so a crash while writing leaves the previous
+checkpoint intact.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+from vesiflow.grid import Grid
+from vesiflow.model.params import Params
+from vesiflow.runs.io import atomic_path
+
+__all__ = ["CheckpointMismatch", "fingerprint", "save", "load", "Checkpointer"]
+
+log = logging.getLogger(__name__)
+
+#: parameters that do not change the solution up to where a run got: excluded from the fingerprint
+_EXTENT_ONLY = ("t_end", "max_steps", "equilibrium_tol", "checkpoint_every_steps", "checkpoint_every_seconds",
+                "output_interval", "diagnostics_every")
+FORMAT_VERSION = 1
+#: parameters added after checkpoints of this format were first written, with the value the
+#: solver had before they existed: at that value they are left out of the fingerprint, so a
+#: checkpoint of an earlier version is still resumed (tests/test_checkpoint.py)
+_ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3}
+
+
+class CheckpointMismatch(ValueError):
+    """The checkpoint was written for other inputs or parameters."""
+
+
+def fingerprint(phi0: np.ndarray, grid: Grid, params: Params) -> str:
+    """SHA-256 of the initial level set, the grid and the parameters that change the solution."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(phi0, dtype=np.float64).tobytes())
+    h.update(json.dumps({k: np.asarray(v).tolist() for k, v in grid.to_attrs().items()}, sort_keys=True).encode())
+    p = {k: v for k, v in params.to_dict().items()
+         if k not in _EXTENT_ONLY and not (k in _ADDED_LATER and v == _ADDED_LATER[k])}
+    h.update(json.dumps(p, sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def save(path: str | os.PathLike, state, fp: str, diagnostics: dict | None = None,
+         snapshots: dict | None = None) -> Path:
+    """Write the checkpoint atomically. ``diagnostics``/``snapshots``: name → array."""
+    path = Path(path)
+    arrays = {
+        "format_version": np.int64(FORMAT_VERSION),
+        "fingerprint": np.asarray(fp),
+        "phi": state.phi, "ux": state.u[0], "uy": state.u[1], "uz": state.u[2], "p": state.p,
+        "t": np.float64(state.t), "step": np.int64(state.step),
+        "has_r0": np.bool_(state.r0 is not None),
+    }
+    if state.r0 is not None:
+        arrays["r0"] = state.r0
+    for prefix, group in (("diag__", diagnostics or {}), ("snap__", snapshots or {})):
+        for name, value in group.items():
+            arrays[prefix + name] = np.asarray(value)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+    return path
+
+
+def load(path: str | os.PathLike, fp: str | None = None):
+    """``(state, diagnostics, snapshots)`` from a checkpoint; ``fp`` must match when given."""
+    from vesiflow.model.stepping import State
+
+    with np.load(path, allow_pickle=False) as z:
+        if int(z["format_version"]) != FORMAT_VERSION:
+            raise CheckpointMismatch(f"checkpoint {path} has format {int(z['format_version'])}, "
+                                     f"this vesiflow reads {FORMAT_VERSION}")
+        if fp is not None and str(z["fingerprint"]) != fp:
+            raise CheckpointMismatch(
+                f"checkpoint {path} was written for other inputs or parameters (fingerprint "
+                f"{str(z['fingerprint'])[:12]}…, this run {fp[:12]}…); delete it or restore the original "
+                f"inputs to resume")
+        state = State(phi=z["phi"].copy(), u=(z["ux"].copy(), z["uy"].copy(), z["uz"].copy()), p=z["p"].copy(),
+                      t=float(z["t"]), step=int(z["step"]), r0=z["r0"].copy() if bool(z["has_r0"]) else None)
+        diagnostics = {k[6:]: z[k].copy() for k in z.files if k.startswith("diag__")}
+        snapshots = {k[6:]: z[k].copy() for k in z.files if k.startswith("snap__")}
+    return state, diagnostics, snapshots
+
+
+class Checkpointer:
+    """Observer of :func:`vesiflow.runs.simulate.simulate` that checkpoints every ``every_steps``
+    steps or ``every_seconds`` of wall time, whichever comes first, and on request
+    (:meth:`write_now`, used by the signal handler).
+
+    ``collect`` is a callable returning ``(diagnostics, snapshots)`` dicts of arrays of what the
+    run has recorded so far.
+    """
+
+    def __init__(self, path, fp: str, every_steps: int | None = None, every_seconds: float | None = 300.0,
+                 collect=None):
+        self.path = Path(path)
+        self.fp = fp
+        self.every_steps = every_steps
+        self.every_seconds = every_seconds
+        self.collect = collect or (lambda: ({}, {}))
+        self._last_wall = _time.monotonic()
+        self.written = 0
+        self._state = None
+
+    def start(self, stepper, state):
+        self._last_wall = _time.monotonic()
+        self._state = state
+
+    def observe(self, stepper, state, dt):
+        self._state = state
+        due = self.every_steps is not None and state.step % self.every_steps == 0
+        due = due or (self.every_seconds is not None and _time.monotonic() - self._last_wall >= self.every_seconds)
+        if due:
+            self.write_now()
+
+    def finish(self, stepper, state):
+        self._state = state
+
+    def write_now(self):
+        if self._state is None:
+            return
+        diagnostics, snapshots = self.collect()
+        save(self.path, self._state, self.fp, diagnostics, snapshots)
+        self._last_wall = _time.monotonic()
+        self.written += 1
+        log.info("checkpoint at step %d, t = %.6g -> %s", self._state.step, self._state.t, self.path)

@@ -1,0 +1,103 @@
+"""Run diagnostics (recorded every ``diagnostics_every`` steps) with their CF metadata.
+
+``measure(stepper, state)`` returns one row: reduced bending energy, regularised bending and
+elastic energies, kinetic energy, area, volume, reduced volume, drifts from t = 0, max |u|,
+max |div u|, dt, the stretch range |∇φ|/r0 on the band, and the resolution and topology of
+the membrane (:mod:`vesiflow.numerics.topology`: cells across the thinnest part and the narrowest gap,
+the Euler characteristic), and area, volume and τ a second time from the marching-cubes
+surface of φ = 0 (:mod:`vesiflow.numerics.mesh`): the regularised integrals average over the level
+sets of the band, which the flow distorts (no redistancing, §3.1); where the two estimates
+part, the band no longer measures the membrane. The model's energy law (§3.1, no
+driving) is that ``total_energy = E_c/Wc + E_e/We (+ the area-constraint energy) + (Re/2)∫|u|²``
+never increases. The geometry is evaluated on the band box of :mod:`vesiflow.model.stepping`
+(identical to the full grid to round-off) and shared with the next step.
+
+Measured floor of the energy law (tests/test_stepping.py, tests/test_simulate.py): strictly
+decreasing along a relaxing τ = 0.9 prolate (N = 20, every step, 600 steps); on a sphere at rest
+it rises by 3e-4 (N = 16), 7e-5 (24), 5e-5 (32) over t = 2e-3; on a near-equilibrium shape
+held by the area constraint (κ = 1e6) it wanders by up to 1e-3 per 50 steps (dt-independent:
+a spatial discretisation floor, not the time step).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vesiflow.numerics import fluid, integrals, mesh, topology
+from vesiflow.runs.variables import VARIABLES
+
+__all__ = ["DRIFT_REFERENCE", "VARIABLES", "measure"]
+
+#: the t = 0 values the drifts are taken against (kept by the recorder and its checkpoints)
+DRIFT_REFERENCE = ("area", "volume", "area_mesh", "volume_mesh")
+
+
+def _kinetic_energy(u, grid, Re: float) -> float:
+    return float(0.5 * Re * sum(np.sum(c * c) for c in u) * grid.cell_volume)
+
+
+def area_and_volume(bg, params) -> tuple[float, float]:
+    """Bias-corrected S and V (:func:`vesiflow.numerics.integrals.area_and_volume`) evaluated on the band
+    box of the :class:`~vesiflow.model.stepping.BandGeometry` ``bg``: outside the box 1 − H_ε is
+    exactly 1 (φ < 0) or 0, so V adds the count of the inside cells there. Equal to the
+    full-grid evaluation up to round-off (the stencils reach 2 cells, the box margin is 4)."""
+    grid = bg.grid
+    eps = params.eps_cells * grid.dx
+    s, v = integrals.area_and_volume(bg.geometry.phi, bg.box_grid, eps=eps, form=params.delta_form)
+    if bg.box_grid is not grid:
+        outside = int(np.count_nonzero(bg.phi < 0)) - int(np.count_nonzero(bg.geometry.phi < 0))
+        v += outside * grid.cell_volume
+    return s, v
+
+
+def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
+    """One diagnostics row for ``state`` (see :data:`VARIABLES`); ``reference`` holds the t = 0
+    values of :data:`DRIFT_REFERENCE` for the drifts (taken from this row where missing).
+
+    The geometry is the stepper's (:meth:`~vesiflow.model.stepping.Stepper.geometry`, on the band
+    box and shared with the next step)."""
+    grid, params = stepper.grid, stepper.params
+    bg = stepper.geometry(state)
+    geo = bg.geometry
+    en = bg.energies()
+    s, v = area_and_volume(bg, params)
+    s_mesh, v_mesh = mesh.area_volume(geo.phi, bg.box_grid)
+    ref = {"area": s, "volume": v, "area_mesh": s_mesh, "volume_mesh": v_mesh}
+    ref.update(reference or {})
+    ke = _kinetic_energy(state.u, grid, params.Re)
+    e_area = 0.0
+    if params.area_constraint > 0 and stepper.reference_area:
+        s0 = stepper.reference_area
+        e_area = 0.5 * params.area_constraint * s0 * (bg.area_estimate() / s0 - 1.0) ** 2
+    band = geo.delta_field > 0
+    stretch = geo.norm / (bg.r0 if bg.r0 is not None else 1.0)
+    # the membrane samples from the band box's geometry (its ∇φ is the full grid's there)
+    samples = topology.surface_samples(geo.phi, bg.box_grid, geo.grad)
+    return {
+        "energy": en["willmore"] / (16 * np.pi),
+        "bending_energy": en["bending"],
+        "elastic_energy": en["elastic"],
+        "kinetic_energy": ke,
+        "area_constraint_energy": e_area,
+        "total_energy": en["bending"] / params.Wc + (en["elastic"] / params.We if params.lam > 0 else 0.0)
+        + e_area + ke,
+        "area": s,
+        "volume": v,
+        "reduced_volume": integrals.tau_from_area_volume(s, v),
+        "area_drift": s / ref["area"] - 1.0,
+        "volume_drift": v / ref["volume"] - 1.0,
+        "area_mesh": s_mesh,
+        "volume_mesh": v_mesh,
+        "reduced_volume_mesh": integrals.tau_from_area_volume(s_mesh, v_mesh) if s_mesh > 0 else np.nan,
+        "area_drift_mesh": s_mesh / ref["area_mesh"] - 1.0 if ref["area_mesh"] > 0 else np.nan,
+        "volume_drift_mesh": v_mesh / ref["volume_mesh"] - 1.0 if ref["volume_mesh"] > 0 else np.nan,
+        "max_velocity": float(max(np.abs(c).max() for c in state.u)),
+        "max_divergence": float(np.abs(fluid.divergence(state.u, grid)).max()),
+        "min_stretch": float(stretch[band].min()) if band.any() else np.nan,
+        "max_stretch": float(stretch[band].max()) if band.any() else np.nan,
+        "min_thickness_cells": topology.min_thickness(state.phi, grid, samples) / grid.dx,
+        "min_gap_cells": topology.min_gap(state.phi, grid, samples) / grid.dx,
+        "euler_characteristic": topology.euler_characteristic(state.phi),
+        "dt": float(dt),
+        "step": int(state.step),
+    }

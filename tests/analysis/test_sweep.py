@@ -1,0 +1,113 @@
+"""Per-rule functions on tiny prepared inputs: run_case, case_summary, sweep_dataset, figures."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from vesiflow.analysis import plotting
+from vesiflow.analysis.sweep import TAU_ESTIMATES_TOL, case_summary, sweep_dataset, write_case_summary
+from vesiflow.runs.cases import CaseSpec, run_case, write_initial_shape
+from vesiflow.runs.io import write_netcdf
+
+PARAMS = {"t_end": 1e-4, "dt": 5e-6, "diagnostics_every": 5, "output_interval": 5e-5}
+
+
+@pytest.fixture(scope="module")
+def summaries(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cases")
+    out = []
+    for family in ("prolate", "oblate"):
+        spec = CaseSpec(family, 0.9, 16, 0.18)
+        init, run, summ = (root / spec.id / f for f in ("init.nc", "run.nc", "summary.nc"))
+        with pytest.warns(UserWarning, match="thinnest part"):
+            write_initial_shape(spec, init)
+        run_case(init, PARAMS, run, threads=1)
+        write_case_summary(run, summ)
+        out.append(summ)
+    return out
+
+
+def test_run_dataset(summaries):
+    run = xr.load_dataset(summaries[0].parent / "run.nc")
+    assert run.attrs["case"] == "prolate-tau0.900-n16" and run.attrs["stop_reason"] == "t_end"
+    np.testing.assert_allclose(run.time[-1], 1e-4, rtol=1e-12)
+    np.testing.assert_allclose(run.snapshot_time, [0, 5e-5, 1e-4], rtol=1e-9)
+    assert run.phi.dtype == np.float32 and run.phi.dims == ("snapshot_time", "x", "y", "z")
+    assert float(run.area_drift[0]) == 0.0 and float(run.volume_drift[0]) == 0.0
+    assert np.all(run.max_divergence < 1e-8)  # MAC projection: round-off
+    for name, var in run.variables.items():
+        assert var.attrs.get("long_name") and "units" in var.attrs, name
+
+
+def test_case_summary_matches_run(summaries):
+    run = xr.load_dataset(summaries[0].parent / "run.nc")
+    summ = case_summary(run)
+    assert float(summ.tau_final) == float(run.reduced_volume[-1])
+    assert float(summ.energy_initial) == float(run.energy[0])
+    np.testing.assert_array_equal(summ.phi_final, run.phi.isel(snapshot_time=-1))
+    assert summ.phi_midplane.dims == ("x", "z") and summ.pressure_midplane.dims == ("x", "z")
+    assert str(summ.stop_reason.values) == run.attrs["stop_reason"] == "t_end"
+    assert float(summ.thickness_cells_final) == float(run.min_thickness_cells[-1]) > 2.0
+    assert float(summ.tau_mesh_final) == float(run.reduced_volume_mesh[-1]) > 0
+    assert summ.reduced_volume_mesh.attrs["long_name"]
+
+
+def test_sweep_dataset_orders_and_aligns_cases(summaries):
+    sweep = sweep_dataset(summaries, n_times=11)
+    assert list(sweep.case.values) == ["oblate-tau0.900-n16", "prolate-tau0.900-n16"]
+    assert sweep.energy.dims == ("case", "time") and sweep.sizes["time"] == 11
+    prolate = xr.load_dataset(summaries[0])
+    # the common time axis hits the recorded times of this run, so interpolation is exact there
+    np.testing.assert_allclose(sweep.energy.sel(case="prolate-tau0.900-n16").values[[0, -1]],
+                               prolate.energy.values[[0, -1]], rtol=1e-12)
+    np.testing.assert_array_equal(sweep.phi_final.sel(case="prolate-tau0.900-n16"), prolate.phi_final)
+    assert list(sweep.stop_reason.values) == ["t_end", "t_end"]
+
+
+def test_figures_from_the_sweep(summaries, tmp_path):
+    sweep = sweep_dataset(summaries)
+    for name, draw in plotting.FIGURES.items():
+        path = draw(sweep, tmp_path / f"{name}.png")
+        assert path.stat().st_size > 10_000, name
+
+
+def test_sweep_with_reference_branches(summaries):
+    from vesiflow.model.reference import branch_energy, tabulate_branches
+
+    table = tabulate_branches(np.round(np.linspace(0.85, 1.0, 16), 12), ("prolate", "oblate"))
+    sweep = sweep_dataset(summaries, reference=table)
+    row = sweep.sel(case="prolate-tau0.900-n16")
+    tau = float(row.tau_final)
+    assert 0.85 <= tau <= 1.0  # measured 0.97 at 16³: inside the table
+    assert float(row.energy_reference) == pytest.approx(float(branch_energy("prolate", tau, table=table)), rel=1e-12)
+    assert float(row.energy_excess) == pytest.approx(float(row.energy_final) / float(row.energy_reference) - 1)
+    assert sweep.branch_energy.dims == ("branch", "tau_reference")
+
+
+def test_band_resolved_flags_disagreeing_tau_estimates(summaries, tmp_path):
+    sweep = sweep_dataset(summaries)
+    gap = np.maximum(np.abs(sweep.tau_initial - sweep.tau_mesh_initial), np.abs(sweep.tau_final - sweep.tau_mesh_final))
+    np.testing.assert_allclose(sweep.tau_estimates_gap, gap, rtol=0, atol=0)
+    np.testing.assert_array_equal(sweep.band_resolved, gap <= TAU_ESTIMATES_TOL)
+    assert sweep.band_resolved.attrs["long_name"] and sweep.tau_estimates_gap.attrs["units"] == "1"
+    # a case made to disagree (its final mesh τ moved by 0.05) is flagged and drawn as
+    # under-resolved, and the flag survives netCDF
+    prolate = xr.load_dataset(summaries[0])
+    moved = _with(summaries[0], "tau_mesh_final", float(prolate.tau_mesh_final) + 0.05, tmp_path)
+    flagged = sweep_dataset([moved, summaries[1]])
+    assert not bool(flagged.band_resolved.sel(case="prolate-tau0.900-n16"))
+    assert bool(flagged.band_resolved.sel(case="oblate-tau0.900-n16")) == bool(
+        sweep.band_resolved.sel(case="oblate-tau0.900-n16"))
+    path = tmp_path / "sweep.nc"
+    write_netcdf(flagged, path)
+    xr.testing.assert_identical(xr.load_dataset(path).band_resolved, flagged.band_resolved)
+    assert plotting.phase_diagram(flagged, tmp_path / "phase.png").stat().st_size > 10_000
+
+
+def _with(summary_path, name, value, folder):
+    """A copy (in ``folder``) of a case summary file with one scalar replaced."""
+    ds = xr.load_dataset(summary_path)
+    ds[name] = ((), value, ds[name].attrs)
+    out = folder / f"moved-{name}.nc"
+    write_netcdf(ds, out)
+    return out

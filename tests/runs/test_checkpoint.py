@@ -1,0 +1,199 @@
+"""Checkpoint and resume: atomic files, refused mismatches, kill (SIGTERM, SIGKILL) and resume."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from vesiflow.grid import Grid
+from vesiflow.model import shapes
+from vesiflow.model.params import Params
+from vesiflow.runs import checkpoint as ckpt
+from vesiflow.runs.simulate import Observer, simulate
+
+GRID = Grid(16)
+PHI0 = shapes.prolate(GRID, tau=0.95, R0=0.18)
+PARAMS = dict(t_end=2e-4, dt=5e-6, diagnostics_every=4, output_interval=1e-4, checkpoint_every_steps=5)
+
+
+class Crash(Observer):
+    """Simulates a crash (e.g. a node failure) after ``at`` steps."""
+
+    def __init__(self, at):
+        self.at = at
+
+    def observe(self, stepper, state, dt):
+        if state.step == self.at:
+            raise RuntimeError("node lost")
+
+
+def test_save_load_and_mismatch(tmp_path):
+    from vesiflow.model.stepping import State
+
+    state = State(phi=PHI0.copy(), u=tuple(np.full(s, 0.5) for s in ((17, 16, 16), (16, 17, 16), (16, 16, 17))),
+                  p=np.ones(GRID.shape), t=1.5e-4, step=30, r0=np.ones(GRID.shape))
+    fp = ckpt.fingerprint(PHI0, GRID, Params(**PARAMS))
+    path = ckpt.save(tmp_path / "c.npz", state, fp, {"time": np.arange(3.0)}, {})
+    back, diag, snaps = ckpt.load(path, fp)
+    assert back.step == 30 and back.t == 1.5e-4
+    np.testing.assert_array_equal(back.phi, state.phi)
+    np.testing.assert_array_equal(back.u[2], state.u[2])
+    np.testing.assert_array_equal(diag["time"], np.arange(3.0))
+    # only parameters that change the solution enter the fingerprint
+    assert ckpt.fingerprint(PHI0, GRID, Params(**{**PARAMS, "t_end": 1.0})) == fp
+    other = ckpt.fingerprint(PHI0, GRID, Params(**{**PARAMS, "We": 2e-4}))
+    with pytest.raises(ckpt.CheckpointMismatch, match="other inputs or parameters"):
+        ckpt.load(path, other)
+
+
+def test_failed_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
+    from vesiflow.model.stepping import State
+
+    state = State(phi=PHI0, u=(np.zeros(1),) * 3, p=np.zeros(1))
+    path = ckpt.save(tmp_path / "c.npz", state, "fp")
+    before = path.read_bytes()
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        ckpt.save(path, state, "fp")
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.npz"]
+
+
+def test_crash_and_resume_equals_the_uninterrupted_run(tmp_path):
+    reference = simulate(PHI0, GRID, PARAMS, threads=1)
+    path = tmp_path / "run.ckpt.npz"
+    with pytest.raises(RuntimeError, match="node lost"):
+        simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path, observers=[Crash(23)])
+    assert ckpt.load(path)[0].step == 20  # the last checkpoint before the crash
+    resumed = simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path)
+    assert not path.exists()  # removed once the run is complete
+    # same steps, same diagnostics records; fields equal to round-off (FFTW plans may differ)
+    np.testing.assert_array_equal(resumed.step, reference.step)
+    np.testing.assert_allclose(resumed.time, reference.time, rtol=1e-14)
+    np.testing.assert_allclose(resumed.phi, reference.phi, rtol=0, atol=1e-6)  # float32 snapshots
+    np.testing.assert_allclose(resumed.energy, reference.energy, rtol=1e-10)
+    # a checkpoint of other parameters is refused, never reused
+    with pytest.raises(RuntimeError):
+        simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path, observers=[Crash(8)])
+    with pytest.raises(ckpt.CheckpointMismatch):
+        simulate(PHI0, GRID, {**PARAMS, "Wc": 0.4}, threads=1, checkpoint=path)
+
+
+def test_fingerprint_of_an_earlier_version_still_matches():
+    # computed by the code of commit 2c8b4d2, before bending_form, weno_weights and filter_order
+    # existed: at their defaults (the solver of then) they leave the fingerprint as it was; set
+    # otherwise they change it
+    grid = Grid(16)
+    phi = shapes.sphere(grid, 0.3)
+    assert ckpt.fingerprint(phi, grid, Params(filter_order=0)) == \
+        "9e65cc538181273057a62f024c67c0485ceafd33eca1f1dda4554b88a68f7428"
+    assert ckpt.fingerprint(phi, grid, Params(time_stepping="stabilised", dt_gain=300.0, filter_order=0)) == \
+        "151e7e2ce64abb527b4c23720fffdcaae6cf0c4cae035076e4e9dc790d313e62"
+    assert ckpt.fingerprint(phi, grid, Params(filter_order=16)) != ckpt.fingerprint(phi, grid, Params())
+    assert ckpt.fingerprint(phi, grid, Params(weno_weights="z")) != ckpt.fingerprint(phi, grid, Params())
+    assert ckpt.fingerprint(phi, grid, Params(bending_form="eq2")) != ckpt.fingerprint(phi, grid, Params())
+
+
+def test_recorder_restores_a_checkpoint_without_the_newer_diagnostics():
+    # a checkpoint written before the marching-cubes diagnostics existed: those restore as NaN
+    # for the old rows, the old drift references are kept, the missing ones come from the
+    # first new row
+    from vesiflow.runs import diagnostics
+    from vesiflow.runs.simulate import DiagnosticsRecorder
+    rec = DiagnosticsRecorder(every=5)
+    old = {"time": np.array([0.0, 1e-5])}
+    for name in diagnostics.VARIABLES:
+        if not name.endswith("_mesh"):
+            old[name] = np.array([1.0, 2.0])
+    old["reference_area"], old["reference_volume"] = np.float64(0.5), np.float64(0.03)
+    rec.restore(old)
+    assert np.isnan(rec.rows[1]["area_mesh"]) and rec.rows[1]["area"] == 2.0
+    assert rec.reference == {"area": 0.5, "volume": 0.03}
+    from vesiflow.model.stepping import Stepper
+    stepper = Stepper(GRID, Params.from_dict(PARAMS), threads=1)
+    state = stepper.initial_state(PHI0)
+    state.t = 2e-5
+    rec._record(stepper, state, 1e-5)
+    assert rec.reference["area"] == 0.5 and rec.reference["area_mesh"] == rec.rows[-1]["area_mesh"] > 0
+    assert rec.rows[-1]["area_drift_mesh"] == 0.0
+    again = DiagnosticsRecorder(every=5)
+    again.restore(rec.export())
+    assert again.reference == rec.reference and len(again.rows) == 3
+
+
+def _cli_run(tmp_path, init, out, steps_per_ckpt=5, t_end=1e-3):
+    params = tmp_path / "p.yaml"
+    params.write_text(f"t_end: {t_end}\ndt: 5.0e-6\ndiagnostics_every: 10\ncheckpoint_every_steps: {steps_per_ckpt}\n")
+    return [sys.executable, "-m", "vesiflow.cli", "run", str(init), "--params", str(params), "--threads", "1",
+            "-o", str(out)]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_kill_and_resume(tmp_path, sig):
+    from vesiflow.runs.cases import CaseSpec, checkpoint_path, write_initial_shape
+
+    init = tmp_path / "init.nc"
+    with pytest.warns(UserWarning):
+        write_initial_shape(CaseSpec("prolate", 0.95, 16, 0.18), init)
+    ref_out, out = tmp_path / "ref" / "run.nc", tmp_path / "run.nc"
+    ref_out.parent.mkdir()
+    assert subprocess.run(_cli_run(tmp_path, init, ref_out), capture_output=True).returncode == 0
+    proc = subprocess.Popen(_cli_run(tmp_path, init, out), stderr=subprocess.PIPE, text=True)
+    ck = checkpoint_path(out)
+    deadline = time.monotonic() + 120
+    while not ck.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert ck.exists(), "no checkpoint appeared"
+    time.sleep(0.3)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 3 and "checkpoint written" in err, err
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    assert ck.exists() and not out.exists()  # nothing at the final name, the checkpoint kept
+    assert out.with_name("run.diagnostics.tsv").exists()  # the live diagnostics so far
+    assert subprocess.run(_cli_run(tmp_path, init, out), capture_output=True).returncode == 0
+    a, b = xr.load_dataset(out), xr.load_dataset(ref_out)
+    np.testing.assert_array_equal(a.step, b.step)
+    np.testing.assert_allclose(a.phi, b.phi, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(a.energy, b.energy, rtol=1e-10)
+    assert not ck.exists()
+
+
+def test_disk_full_at_the_end_keeps_the_finished_run_in_the_checkpoint(tmp_path, monkeypatch):
+    from vesiflow.runs import cases
+    from vesiflow.runs.cases import CaseSpec, checkpoint_path, run_case, write_initial_shape
+
+    init, out = tmp_path / "init.nc", tmp_path / "run.nc"
+    with pytest.warns(UserWarning):
+        write_initial_shape(CaseSpec("prolate", 0.95, 16, 0.18), init)
+    real = cases.write_netcdf
+
+    def disk_full(ds, path, **kw):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cases, "write_netcdf", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        run_case(init, PARAMS, out, threads=1)
+    assert checkpoint_path(out).exists() and not out.exists()
+    monkeypatch.setattr(cases, "write_netcdf", real)
+    run_case(init, PARAMS, out, threads=1)  # resumes at t_end: no step is repeated
+    assert xr.load_dataset(out).step.values[-1] == 40 and not checkpoint_path(out).exists()
+
+
+def test_progress_bar_on_a_terminal(capsys):
+    from vesiflow.runs.simulate import ProgressLogger
+
+    simulate(PHI0, GRID, {**PARAMS, "t_end": 5e-5}, threads=1,
+             observers=[ProgressLogger(5e-5, every_seconds=0.0, tty=True)])
+    err = capsys.readouterr().err
+    assert "\r[" in err and "steps/s ETA" in err and "100.0%" in err
