@@ -7,7 +7,7 @@ the regularised delta can be non-zero: within ``reach`` cells (a Chebyshev ball,
 (renormalised, §3.1) or |φ| ≤ ε (eq 21). |∇φ| uses the first-derivative stencil of
 :mod:`vesiflow.numerics._force_kernels` (:func:`~vesiflow.numerics._force_kernels._d1`, the numpy stencil of
 :func:`vesiflow.numerics._stencils.first_derivative` operation for operation), so the mask is the numpy
-one (:func:`vesiflow.model.stepping.band_mask`) cell for cell (tests/test_stepping.py).
+one (:func:`vesiflow.model.stepping.band_mask`) cell for cell (tests/model/test_stepping.py).
 
 The near-sign-change mask is the dilation of the sign-change cells by the cube, taken as three
 separable 1-D running maxima (running counts, the innermost loop over the contiguous axis)

@@ -272,7 +272,7 @@ class BandGeometry:
     grid's ones (at a box edge that lies on a wall they are the same one-sided wall stencils),
     and the forces vanish outside one cell around the band, which lies in that region. So the
     scattered force equals the full-grid one up to the round-off of the box grid's spacing
-    (tests/test_stepping.py checks it). ``box=False`` evaluates on the full grid.
+    (tests/model/test_stepping.py checks it). ``box=False`` evaluates on the full grid.
 
     Attributes: ``geometry`` (the MembraneGeometry on the box), ``grid`` (the full grid),
     ``slices`` (the box in the full grid), ``r0`` (the box's reference stretch or None).

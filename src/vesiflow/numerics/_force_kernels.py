@@ -5,7 +5,7 @@ They fuse the pointwise chains of the numpy implementation of :mod:`vesiflow.num
 few passes over the grid, with the same stencils as :mod:`vesiflow.numerics._stencils` (centred inside,
 second-order one-sided in the first and last cell of each axis) and the same floating-point
 operations in the same order, so that the results equal the numpy ones to round-off
-(``tests/test_force_kernels.py``; on the grids measured so far they are bit for bit equal):
+(``tests/numerics/test_force_kernels.py``; on the grids measured so far they are bit for bit equal):
 
 * :func:`first_order`: ∇φ, |∇φ| and n = ∇φ/max(|∇φ|, floor);
 * :func:`curvatures`: H = Tr ∇n and G = Tr Cof ∇n (eq 16) from the Hessian of φ at each cell,

@@ -17,7 +17,7 @@ SIAM J. Sci. Comput. 23, 230), in the damped form used here:
     y ← y + ½ min(1, ½/|t|) t,   t = (x − y) − ((x − y)·n) n   (along it, towards x)
 
 with ∇f by centred differences of the spline (step 1e-3 cells). The distance is
-sign(φ(x)) |x − y|; cells farther out get ∓``band_cells`` Δx. Accuracy (tests/test_closest_point.py):
+sign(φ(x)) |x − y|; cells farther out get ∓``band_cells`` Δx. Accuracy (tests/numerics/test_closest_point.py):
 on a sphere described by a φ whose |∇φ| varies by ±40 % the band error is 2.3e-3, 7.6e-5 and
 5.3e-7 at 16³, 32³ and 64³ (order ≈ 5–7), and the bending energy on the result equals the
 exact distance's to 1e-5. Where the zero set is thinner than about two cells (the paper's

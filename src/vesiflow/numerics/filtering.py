@@ -9,7 +9,7 @@ by t = 4 and the bending energy of the zero set (measured on a closest-point red
 rises by 20 %, while the regularised energy, which averages over the band, rises by 4 % —
 a large part of the energy-law defect of ``bench/energy_budget.py`` at that resolution.
 Removing the grid-scale content after each transport step restores the energy law there (to
-t = 4.5, tests/test_simulate.py). It does not at 48³–64³, where the eq-27 force's own
+t = 4.5, tests/runs/test_simulate.py). It does not at 48³–64³, where the eq-27 force's own
 inconsistency dominates, and it erodes parts thinner than ~3 cells (README, "Known limits"):
 it is an option (``Params.filter_order``, default 0), not the paper's scheme.
 

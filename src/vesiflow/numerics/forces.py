@@ -39,7 +39,7 @@ Two independent discretisations of S (``form=``):
   ``S = div(A(H) n − (1/|∇φ|) P(∇(A'(H)|∇φ|)))``, P = I − n⊗n, by centred differences of a
   centred vector field. It depends on φ off Γ through |∇φ|; the agreement of the two forms
   (they are equal in the continuum) is the paper's central result, checked in
-  ``tests/test_forces.py`` and :mod:`vesiflow.analysis.verify`.
+  ``tests/numerics/test_forces.py`` and :mod:`vesiflow.analysis.verify`.
 
 A third force, ``form="variational"`` of :func:`bending_force`, is the exact gradient of the
 discrete energy E_h = Σ A(H)δ Δx³ with respect to the cell values of φ
@@ -71,7 +71,7 @@ law ``E'(r) = λ(r − 1)``, ``W(s) = λ/2 (s − 1)²`` (:class:`LinearElasticL
   force **modulo a gradient**: in the continuum, with the eq-21 delta,
   ``d/dt E_e = −∫ (F_e − ∇[(σ|∇φ| − E) (1/ε)ζ(φ/ε)])·u dx`` (r0 = 1), so the identity holds for
   divergence-free u (and rigid motions) — all that an incompressible fluid sees, the gradient
-  going into the pressure — but not for a compressive u (checked in ``tests/test_forces.py``).
+  going into the pressure — but not for a compressive u (checked in ``tests/numerics/test_forces.py``).
 * ``form="variational"``: the exact discrete gradient of the discrete energy
   ``E_h = Σ_c w(φ_c, (Dφ)_c) Δx³`` (the midpoint sum of E_e with the centred gradient D of
   :mod:`vesiflow.numerics._stencils`, one-sided at the walls). With ``G = (∂E_h/∂φ)/Δx³ =
@@ -102,7 +102,7 @@ Cost
 forces and energies (``geometry=``); the fluid solver should build one per time step. The
 geometry, the delta, the eq-27 bending force and the variational elastic force run through
 the fused Numba kernels of :mod:`vesiflow.numerics._force_kernels` (bit-identical to the numpy code,
-kept as the reference: ``forces._KERNELS = False``; tests/test_force_kernels.py). Measured by
+kept as the reference: ``forces._KERNELS = False``; tests/numerics/test_force_kernels.py). Measured by
 ``bench/step.py`` (paper ellipsoid, its 56×56×24 band box, alternated runs): the forces of one
 step 17–25 ms (numpy) → 9.5–12 ms (kernels) at 64³, 5.5–6 → 3.3–4.6 ms at 32³. The numpy
 path alone (full 64³ grid, :func:`vesiflow.analysis.verify.timing`): geometry 35–50 ms, eq-27 bending
@@ -149,7 +149,7 @@ ELASTIC_FORMS = ("paper", "variational")
 #: Evaluate the geometry, the delta, the eq-27 bending force and the variational elastic force
 #: by the fused Numba kernels of :mod:`vesiflow.numerics._force_kernels` (same stencils and operation
 #: order as the numpy code below, which stays the reference: False selects it, see
-#: tests/test_force_kernels.py).
+#: tests/numerics/test_force_kernels.py).
 _KERNELS = True
 
 

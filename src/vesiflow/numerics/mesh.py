@@ -11,7 +11,7 @@ where the triangulated zero set reads 0.9968. The marching-cubes surface depends
 through its zero crossings on the grid edges (linear interpolation between the two cells of
 a sign change), not on |∇φ| elsewhere.
 
-Accuracy (measured, ``tests/test_mesh.py``): the triangles are chords of the surface, so area
+Accuracy (measured, ``tests/numerics/test_mesh.py``): the triangles are chords of the surface, so area
 and volume are biased low at second order — on a sphere of radius 0.3 the area by −1.34e-2,
 −3.42e-3, −8.5e-4, −2.1e-4 and the volume by −2.5e-2, −6.5e-3, −1.6e-3, −4.0e-4 at
 N = 16, 32, 64, 128 (a ratio of 4.0 per doubling); τ by −1.3e-3 at 32³ (the two biases nearly
@@ -53,7 +53,7 @@ def zero_level_mesh(phi: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray
     pad = float(np.abs(phi).max()) + 1.0
     padded = np.pad(phi, 1, mode="constant", constant_values=pad)
     # skimage orients the faces against the ascent of the field unless told "descent": with
-    # φ increasing outwards, "descent" gives outward normals (checked in tests/test_mesh.py)
+    # φ increasing outwards, "descent" gives outward normals (checked in tests/numerics/test_mesh.py)
     verts, faces, _, _ = measure.marching_cubes(padded, 0.0, spacing=grid.spacing, gradient_direction="descent",
                                                 allow_degenerate=False)
     verts = _refine_vertices(verts / np.asarray(grid.spacing, dtype=np.float32), padded)

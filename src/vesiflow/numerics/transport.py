@@ -42,7 +42,7 @@ Where φ is smooth τ₅ ≪ S_k and the weights stay much closer to d than the 
 whose deviation is O(h²), and O(h) where φ_xx = 0, which costs Jiang–Shu its fifth order
 there (Henrick, Aslam & Powers 2005); p = 2 keeps WENO-Z fifth order at such points. Where
 a stencil crosses a kink of φ, τ₅ is as large as that stencil's S_k and its weight still
-vanishes (no overshoot). Measured in tests/test_transport.py: on sin 2πx the errors are
+vanishes (no overshoot). Measured in tests/numerics/test_transport.py: on sin 2πx the errors are
 those of the linear weights to 5 digits, 7× below Jiang–Shu; on exp(sin 2πx) (critical
 points) they are 2.4–11× below Jiang–Shu for N = 32…256 and equal to the linear-weight
 errors from N = 64; no overshoot at a kink; the volume error of a translated or rotated
