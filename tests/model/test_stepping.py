@@ -20,7 +20,8 @@ def _prolate(n, tau=0.9, R0=0.2, **kw):
 
 
 # --------------------------------------------------------------------- band box
-@pytest.mark.parametrize("case", ["prolate_walls", "oblate_offcentre", "eq21", "paper_elastic", "constraint_r0"])
+@pytest.mark.parametrize("case", ["prolate_walls", "oblate_offcentre", "eq21", "paper_elastic", "constraint_r0",
+                                  "constraint_variational"])
 def test_band_box_force_equals_full_grid(case):
     """Forces on the band box, scattered back, equal the full-grid forces to round-off."""
     n = 24
@@ -35,6 +36,8 @@ def test_band_box_force_equals_full_grid(case):
         params = Params(delta_form="eq21")
     if case == "paper_elastic":
         params = Params(elastic_form="paper")
+    if case == "constraint_variational":
+        params = Params(area_constraint=1e3, area_gradient="variational")
     if case == "constraint_r0":
         params = Params(area_constraint=1e3)
         x, y, z = grid.mesh()
@@ -333,6 +336,26 @@ def test_stabilised_implicit_area_constraint_holds_the_area():
     assert float(np.abs(ds.area_drift).max()) < 1.5e-3
     assert float(ds.max_velocity[-2]) < 0.25 * float(ds.max_velocity.max())
     assert float(ds.total_energy[-1]) < 0.995 * float(ds.total_energy[0])
+
+
+def test_variational_area_gradient_in_the_stabilised_step():
+    """The same run with ``area_gradient: variational``: the implicit constraint takes the exact
+    gradient of the discrete area it holds. Measured (N = 20, to t = 0.01, 11 steps): the total
+    energy falls at every step, 192.68 → 189.17 (with H δ n it rises in 5 of 11 steps after its
+    minimum 190.47), but the area drifts more: −1.06e-3 regularised and −6.7e-3 by marching
+    cubes, against −4.6e-4 and −7.9e-4 with H δ n (the discrete area held is aliased)."""
+    grid = Grid(20)
+    phi = _thin_prolate(20)
+    common = dict(t_end=0.01, time_stepping="stabilised", area_constraint=1e6, diagnostics_every=1,
+                  checkpoint_every_seconds=None)
+    ds = simulate(phi, grid, dict(common, area_gradient="variational"))
+    assert float(np.abs(ds.area_drift).max()) < 1.5e-3 and abs(float(ds.area_drift_mesh[-1])) < 1e-2
+    assert np.all(np.diff(ds.total_energy.values) < 0)
+    assert float(ds.total_energy[-1]) < 0.985 * float(ds.total_energy[0])
+    shape = simulate(phi, grid, dict(common, max_steps=3))
+    assert not np.array_equal(ds.total_energy.values[:4], shape.total_energy.values)
+    with pytest.raises(ValueError, match="area_gradient"):
+        Params(area_gradient="exact")
 
 
 @pytest.mark.slow

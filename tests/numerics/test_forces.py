@@ -416,6 +416,60 @@ def test_elastic_variational_identity_with_walls_and_reference_stretch(rng):
         assert abs(lhs + work) < 1e-9 * verify._work_scale(F, u, grid), (delta, lhs, -work)
 
 
+def _area_rates(n, u_of):
+    """(exact rate of S_h = Σ δ_ε Δx³ under φ_t = −u·Dφ, Σ g·u Δx³ for both gradient forms)."""
+    grid = Grid(n)
+    phi = shapes.ellipsoid(grid, 0.3, 0.25, 0.2)
+    u = u_of(*grid.mesh())
+    phi_t = -np.einsum("i...,i...->...", u, _stencils.gradient(phi, grid.spacing))
+    S = lambda p: float(np.sum(regularization.delta(p, grid)) * grid.cell_volume)  # noqa: E731
+    exact = verify.energy_rate(S, phi, phi_t, 1e-5 * grid.dx / np.abs(phi_t).max())
+    work = {form: float(np.sum(forces.area_gradient(phi, grid, form=form) * u) * grid.cell_volume)
+            for form in forces.AREA_GRADIENT_FORMS}
+    return exact, work
+
+
+def _strain(X, Y, Z):
+    return np.stack([X - 0.5, 0.5 - Y, 0.0 * Z])
+
+
+def _swirl(X, Y, Z):
+    return np.stack([np.sin(2 * np.pi * Y), X * np.cos(2 * np.pi * Z), Z * np.sin(np.pi * X)])
+
+
+@pytest.mark.parametrize("n", [24, 32])
+@pytest.mark.parametrize("u_of", [_strain, _swirl])
+def test_variational_area_gradient_is_the_exact_rate_of_the_discrete_area(n, u_of):
+    # dS_h/dt = Σ g·u Δx³ to the finite difference's round-off (measured ≤ 1e-10 relative).
+    exact, work = _area_rates(n, u_of)
+    assert abs(work["variational"] - exact) < 1e-8 * abs(exact), (exact, work)
+
+
+def test_shape_area_gradient_misses_the_discrete_rate_by_the_aliasing_of_zeta():
+    # H δ_ε n is the continuum gradient: for the smooth swirl its rate is within 1.1 % of the
+    # exact rate of S_h at 32³ and 0.6 % at 64³, but for the straining flow (the m = 2 motion
+    # of an axisymmetric shape) it is 11 % below it at 32³ and 30 % above it at 64³, the grid
+    # aliasing of ζ at ε = 1.5Δx, which does not shrink with N; its own rate hardly changes
+    # with N (6.31e-2, 6.33e-2), i.e. it is the discrete area whose rate is off.
+    rel = {}
+    for n in (32, 64):
+        exact, work = _area_rates(n, _strain)
+        rel[n] = work["shape"] / exact - 1.0
+        assert abs(work["variational"] / exact - 1.0) < 1e-8
+    assert -0.15 < rel[32] < -0.07 and 0.2 < rel[64] < 0.4, rel
+    exact, work = _area_rates(32, _swirl)
+    assert abs(work["shape"] / exact - 1.0) < 0.02
+
+
+def test_area_gradient_forms_are_checked():
+    grid = Grid(16)
+    phi = shapes.ellipsoid(grid, 0.3, 0.25, 0.2)
+    geo = forces.MembraneGeometry(phi, grid)
+    np.testing.assert_array_equal(forces.area_gradient(phi, grid), (geo.H * geo.delta_field) * geo.n)
+    with pytest.raises(ValueError, match="area gradient form must be one of"):
+        forces.area_gradient(phi, grid, form="exact")
+
+
 def test_elastic_reference_stretch_gives_zero_initial_tension():
     # r0 = |Dφ0|: the stretch is exactly 1, W(1) = W'(1) = 0, so both forms vanish exactly.
     grid = Grid(32)

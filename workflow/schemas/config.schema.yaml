@@ -124,6 +124,9 @@ properties:
         description: stiffness of the optional global area constraint (0 = off)
         type: number
         minimum: 0.0
+      area_gradient:
+        description: direction of the area-constraint force; shape = H delta n (default), variational = the exact gradient of the discrete area it holds (vesiflow.numerics.forces.area_gradient)
+        enum: [shape, variational]
   run:
     description: time stepping and output of each run
     type: object

@@ -24,6 +24,7 @@ _CHOICES = {
     "boundary": ("wall", "periodic"),
     "time_stepping": ("explicit", "stabilised"),
     "net_force": ("removed", "kept"),
+    "area_gradient": ("shape", "variational"),
     "filter_order": _FILTER_ORDERS,
 }
 
@@ -110,6 +111,14 @@ class Params:
     the discrete force as it is (the centred eq-27 bending force has a resultant of up to 7 %
     of Σ|F| per component on irregular shapes, and the paper's ellipsoid then swims through
     the box).
+
+    ``area_gradient``: the direction of the area-constraint force (with ``area_constraint`` > 0),
+    ``"shape"`` (default, H δ_ε n) or ``"variational"`` (the exact gradient of the discrete area
+    it holds; :func:`vesiflow.numerics.forces.area_gradient`). On the paper's ellipsoid at 64³
+    (κ = 1e6, gain 1000) the first lets an m = 2 mode of the rim grow from t ≈ 0.7 while the
+    energy rises; the second does not (max|u| 9.4e-3 at t = 1.6, against 0.7), but the
+    marching-cubes area drifts 4× more (−1.36 % against −0.33 % at t = 1.6, τ 0.6585 against
+    0.6479 from 0.6436): the discrete area it holds exactly is aliased on the grid.
     """
 
     Re: float = 0.01
@@ -144,6 +153,7 @@ class Params:
     dt_gain: float = 100.0
     pinch_cells: float = 1.0
     net_force: str = "removed"
+    area_gradient: str = "shape"
 
     def __post_init__(self):
         for f in fields(self):

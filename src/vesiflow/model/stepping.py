@@ -343,10 +343,10 @@ class BandGeometry:
         return total
 
     def area_gradient(self) -> np.ndarray:
-        """``H δ_ε n`` on the box, ``(3, *box_shape)``: the shape gradient of the area
-        (dS/dt = ∫ H u·n ds), the direction of the area-constraint force."""
-        geo = self.geometry
-        return (geo.H * geo.delta_field) * geo.n
+        """The direction of the area-constraint force on the box, ``(3, *box_shape)``:
+        :func:`vesiflow.numerics.forces.area_gradient` of the ``area_gradient`` form (``H δ_ε n``,
+        or the exact gradient of the discrete area)."""
+        return forces.area_gradient(None, self.box_grid, form=self.params.area_gradient, geometry=self.geometry)
 
     def scatter(self, box_field: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """The full-grid field that is ``box_field`` on the exact part of the box and 0 elsewhere."""

@@ -124,6 +124,8 @@ __all__ = [
     "BENDING_FORMS",
     "BENDING_FORCE_FORMS",
     "ELASTIC_FORMS",
+    "AREA_GRADIENT_FORMS",
+    "area_gradient",
     "BendingLaw",
     "HelfrichLaw",
     "ElasticLaw",
@@ -146,6 +148,8 @@ BENDING_FORCE_FORMS = BENDING_FORMS + ("variational",)
 #: The delta of §3.1's runs, used when neither ``delta`` nor ``geometry`` is given.
 DEFAULT_DELTA = "renormalised"
 ELASTIC_FORMS = ("paper", "variational")
+#: forms of :func:`area_gradient`
+AREA_GRADIENT_FORMS = ("shape", "variational")
 #: Evaluate the geometry, the delta, the eq-27 bending force and the variational elastic force
 #: by the fused Numba kernels of :mod:`vesiflow.numerics._force_kernels` (same stencils and operation
 #: order as the numpy code below, which stays the reference: False selects it, see
@@ -749,3 +753,33 @@ def elastic_force(phi: np.ndarray | None, grid: Grid, lam: float = 1.0, *, law: 
         return var * geo.grad
     sigma = law.dW(geo.norm / r0)
     return (geo.tangential_gradient(sigma) - (sigma * geo.H) * geo.n) * geo.delta_field
+
+
+#: ``W(s) = s``: with it the stretching energy E_h is the regularised area S_h = Σ δ_ε Δx³
+#: (w = |Dφ| η, whatever r0), so its variational force is the exact gradient of S_h
+_AREA_LAW = ElasticLaw(W=lambda s: s, dW=lambda s: np.ones_like(s), name="area")
+
+
+def area_gradient(phi: np.ndarray | None, grid: Grid, *, form: str = "shape", delta: str | None = None,
+                  eps: float | None = None, geometry: MembraneGeometry | None = None) -> np.ndarray:
+    """The direction ``g`` of the global area-constraint force, shape ``(3, *grid.shape)``, with
+    ``dS/dt = Σ g·u Δx³`` for the area S = ∫ δ_ε dx (uncorrected, the area the constraint holds).
+
+    ``form="shape"`` (default): ``g = H δ_ε n``, the continuum shape gradient of the area
+    (dS/dt = ∫ H u·n ds). At ε = 1.5Δx it is not the gradient of the discrete S_h = Σ δ_ε Δx³,
+    whose midpoint sum carries the grid aliasing of ζ: for the straining flow u = (x, −y, 0) on
+    an ellipsoid of axes 0.3, 0.25, 0.2 it gives a rate 11 % below the exact rate of S_h at
+    32³ and 30 % above it at 64³ (``tests/numerics/test_forces.py``). Times the constraint's
+    multiplier κ(S/S0 − 1) (≈ −570 on the paper's ellipsoid at 64³, κ = 1e6) that error feeds
+    energy into such motions.
+
+    ``form="variational"``: ``g = −(∂S_h/∂φ)/Δx³ · Dφ``, the exact gradient of S_h under the
+    centred transport φ_t = −u·Dφ (the variational force of :func:`elastic_force` with the
+    law ``W(s) = s``), for which the constraint's part of the energy law is exact.
+    """
+    if form not in AREA_GRADIENT_FORMS:
+        raise ValueError(f"area gradient form must be one of {AREA_GRADIENT_FORMS}, got {form!r}")
+    geo = _geometry(phi, grid, eps, delta, geometry)
+    if form == "variational":
+        return -elastic_force(None, grid, law=_AREA_LAW, form="variational", geometry=geo)
+    return (geo.H * geo.delta_field) * geo.n

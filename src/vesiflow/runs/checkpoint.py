@@ -37,7 +37,8 @@ FORMAT_VERSION = 1
 #: parameters added after checkpoints of this format were first written, with the value the
 #: solver had before they existed: at that value they are left out of the fingerprint, so a
 #: checkpoint of an earlier version is still resumed (tests/runs/test_checkpoint.py)
-_ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3}
+_ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3,
+                "area_gradient": "shape"}
 
 
 class CheckpointMismatch(ValueError):
