@@ -19,10 +19,12 @@ tau_rel_diff=<|tau_stab/tau_expl - 1|>``.
 
 ``--paper-ellipsoid``: the paper's ellipsoid (a = b = 0.35, c = 0.1) at ``--n`` (64) with the
 paper's parameters (no area constraint), stabilised with ``--gain`` (1000) to ``--t-end``
-(4.5), printing progress every 10 % and the wall time — the issue's "64³ to t = 4.5 in 30 min".
+(4.5), printing progress every 10 % and the wall time — the issue's "64³ to t = 4.5 in 30 min";
+``--kappa K`` adds the global area constraint and ``--area-gradient variational`` takes its
+exact discrete gradient (README, "Known limits": the m = 2 rim mode at 64³ with κ = 1e6).
 
 Usage: ``python bench/stabilised.py [--quick] [--n N] [--t-end T] [--gain G]``,
-``python bench/stabilised.py --paper-ellipsoid [--n 64] [--gain 1000]``.
+``python bench/stabilised.py --paper-ellipsoid [--n 64] [--gain 1000] [--kappa 1e6] [--area-gradient variational]``.
 """
 
 from __future__ import annotations
@@ -91,24 +93,28 @@ def compare(n, t_end, gain):
           f"tau_rel_diff={abs(st['tau_min'] / ex['tau_min'] - 1):.2e}")
 
 
-def paper_ellipsoid(n, t_end, gain, threads, filter_order=0, filter_time=None, every=50):
+def paper_ellipsoid(n, t_end, gain, threads, filter_order=0, filter_time=None, every=50, kappa=0.0,
+                    area_gradient="shape"):
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     grid = Grid(n)
     phi0 = shapes.ellipsoid(grid, 0.35, 0.35, 0.1)
     extra = {} if filter_time is None else {"filter_time": filter_time}
     p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, diagnostics_every=every,
-               checkpoint_every_seconds=None, filter_order=filter_order, **extra)
+               checkpoint_every_seconds=None, filter_order=filter_order, area_constraint=kappa,
+               area_gradient=area_gradient, **extra)
     t0 = time.perf_counter()
     ds = simulate(phi0, grid, p, threads=threads)
     wall = time.perf_counter() - t0
     print(f"paper ellipsoid N={n} gain={gain:g} t_end={t_end:g} filter_order={p.filter_order} "
-          f"filter_time={p.filter_time:g}: {int(ds.step.values[-1])} steps, "
+          f"filter_time={p.filter_time:g} kappa={p.area_constraint:g} area_gradient={p.area_gradient}: "
+          f"{int(ds.step.values[-1])} steps, "
           f"wall {wall:.0f} s ({wall / 60:.1f} min), {1e3 * wall / ds.step.values[-1]:.1f} ms/step")
     for k in np.unique(np.linspace(0, ds.sizes["time"] - 1, 11).astype(int)):
         r = ds.isel(time=k)
         print(f"  t={float(r.time):7.3f} e={float(r.energy):.5f} tau={float(r.reduced_volume):.5f} "
               f"area drift={float(r.area_drift):+.3e} volume drift={float(r.volume_drift):+.3e} "
-              f"max|u|={float(r.max_velocity):.3e} thinnest={float(r.min_thickness_cells):.1f} cells")
+              f"max|u|={float(r.max_velocity):.3e} thinnest={float(r.min_thickness_cells):.1f} cells "
+              f"tau_mesh={float(r.reduced_volume_mesh):.4f} area drift (mesh)={float(r.area_drift_mesh):+.3e}")
     rise = np.diff(ds.total_energy.values) / ds.total_energy.values[:-1]
     print(f"  stop_reason: {ds.attrs['stop_reason']}; largest rise of the total energy between records "
           f"{rise.max():+.2e}; rises in {int(np.sum(rise > 0))} of {rise.size} records")
@@ -126,10 +132,12 @@ def main(argv=None):
     ap.add_argument("--filter-order", type=int, default=0, help="Params.filter_order (0: off)")
     ap.add_argument("--filter-time", type=float, default=None, help="Params.filter_time")
     ap.add_argument("--every", type=int, default=50, help="diagnostics_every")
+    ap.add_argument("--kappa", type=float, default=0.0, help="--paper-ellipsoid: Params.area_constraint")
+    ap.add_argument("--area-gradient", default="shape", help="--paper-ellipsoid: Params.area_gradient")
     a = ap.parse_args(argv)
     if a.paper_ellipsoid:
         paper_ellipsoid(a.n or 64, a.t_end or 4.5, a.gain or 1000.0, a.threads, a.filter_order, a.filter_time,
-                        a.every)
+                        a.every, a.kappa, a.area_gradient)
         return
     n = a.n or (24 if a.quick else 32)
     t_end = a.t_end or (0.006 if a.quick else 0.008)
