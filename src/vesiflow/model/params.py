@@ -118,7 +118,8 @@ class Params:
     (κ = 1e6, gain 1000) the first lets an m = 2 mode of the rim grow from t ≈ 0.7 while the
     energy rises; the second does not (max|u| 9.4e-3 at t = 1.6, against 0.7), but the
     marching-cubes area drifts 4× more (−1.36 % against −0.33 % at t = 1.6, τ 0.6585 against
-    0.6479 from 0.6436): the discrete area it holds exactly is aliased on the grid.
+    0.6479 from 0.6436): the discrete area it holds exactly is aliased on the grid. In the
+    default sweep (32³) it leaves no case resolved (marching-cubes area drift 1.7–6.1 %).
     """
 
     Re: float = 0.01
