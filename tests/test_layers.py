@@ -15,7 +15,7 @@ SOLVER = {"vesiflow.numerics.fluid", "vesiflow.numerics.transport", "vesiflow.mo
 #: known exceptions, each with its reason (docs/architecture.md, "Where things are now")
 ALLOWED = {
     # the branch table is written with the project's atomic netCDF writer and provenance,
-    # imported lazily inside the two writers
+    # imported lazily inside the three functions that use it (tabulate_branches, write_table, main)
     ("vesiflow.model.reference", "vesiflow.runs.io"),
 }
 

@@ -33,7 +33,8 @@ with the velocity, so the steady states (u = 0, ``F = ∇p``) are the explicit s
 a consistent O(dt) perturbation of the transient. The damping form ``uⁿ⁺¹`` rather than
 ``uⁿ⁺¹ − uⁿ`` makes every linear mode decay monotonically (no oscillating velocity memory).
 
-The global area constraint (a rank-one stiffness ``κ/S0 · g gᵀ`` with ``g = H δ n``) is taken
+The global area constraint (a rank-one stiffness ``κ/S0 · g gᵀ`` with g the area gradient,
+``H δ n`` or the exact gradient of the discrete area, ``Params.area_gradient``) is taken
 implicitly instead: ``S^{n+1} ≈ Sⁿ + dt ⟨g, uⁿ⁺¹⟩`` gives ``uⁿ⁺¹ = u₀ − (κ dt/S0) X w`` with ``u₀``
 the step with the explicit constraint force, ``w`` the fluid response to g (one more fluid
 solve) and ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). With the
@@ -306,6 +307,7 @@ class BandGeometry:
             sub_near = np.ascontiguousarray(near[self.slices])
         self.geometry = forces.MembraneGeometry(sub_phi, self.box_grid, eps=eps, delta=params.delta_form,
                                                 near=sub_near)
+        self._area_gradient = None
 
     @property
     def box_shape(self) -> tuple:
@@ -345,8 +347,13 @@ class BandGeometry:
     def area_gradient(self) -> np.ndarray:
         """The direction of the area-constraint force on the box, ``(3, *box_shape)``:
         :func:`vesiflow.numerics.forces.area_gradient` of the ``area_gradient`` form (``H δ_ε n``,
-        or the exact gradient of the discrete area)."""
-        return forces.area_gradient(None, self.box_grid, form=self.params.area_gradient, geometry=self.geometry)
+        or the exact gradient of the discrete area). Computed once per geometry: the explicit
+        force and the implicit constraint of the stabilised step (and its CFL retries) share it;
+        callers must not write into it."""
+        if self._area_gradient is None:
+            self._area_gradient = forces.area_gradient(None, self.box_grid, form=self.params.area_gradient,
+                                                       geometry=self.geometry)
+        return self._area_gradient
 
     def scatter(self, box_field: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """The full-grid field that is ``box_field`` on the exact part of the box and 0 elsewhere."""
@@ -393,8 +400,9 @@ def membrane_force(phi: np.ndarray, grid: Grid, params: Params, r0=None,
     ``box=False`` on the whole grid.
 
     Area constraint (``params.area_constraint = κ > 0``, needs ``reference_area`` S0): the
-    global energy ``(κ/2) S0 (S/S0 − 1)²`` with S = ∫δ_ε, whose force is the uniform tension
-    ``−κ (S/S0 − 1) H n δ_ε`` (shape derivative of the area, ∫H u·n ds).
+    global energy ``(κ/2) S0 (S/S0 − 1)²`` with S = ∫δ_ε, whose force is ``−κ (S/S0 − 1) g``
+    with g the area gradient of ``params.area_gradient``: the uniform tension ``H n δ_ε`` (shape
+    derivative of the area, ∫H u·n ds; default) or the exact gradient of the discrete S.
     """
     bg = BandGeometry(phi, grid, params, r0, box=box)
     return bg.scatter(bg.box_force(reference_area)), bg
@@ -483,7 +491,7 @@ class Stepper:
     def _fluid_step(self, state, geo, force, dt):
         """``(uⁿ⁺¹, pⁿ⁺¹)`` of the fluid step; stabilised with an area constraint, the constraint
         is taken implicitly (see the module docstring): a rank-one correction along the
-        response ``w`` to the area gradient ``g = H δ n``."""
+        response ``w`` to the area gradient ``g`` (:meth:`BandGeometry.area_gradient`)."""
         u, p = self.fluid.step(state.u, force, dt, p=state.p)
         kappa = self.params.area_constraint
         if self.params.time_stepping != "stabilised" or kappa <= 0:
