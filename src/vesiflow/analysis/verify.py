@@ -1,4 +1,4 @@
-"""Numerical verification of the membrane forces (issue 3): a convergence table and a plot.
+"""Numerical verification of the membrane forces: a convergence table and a plot.
 
 Six checks, each measured at several N (cells per axis on [0, 1]³), every error dimensionless:
 

@@ -93,9 +93,10 @@ class Params:
     ``filter_order``: order 2p of the low-pass filter applied to φ and r0 after every transport
     step (:mod:`vesiflow.numerics.filtering`: transfer 1 − sin^{2p}(kΔx/2) per axis, which removes the
     grid-scale wrinkles that the centred force stencils cannot see and that otherwise make the
-    energy rise near equilibrium); 0 = none (default: the paper's scheme exactly); 16 makes the
-    paper's ellipsoid at 32³ keep the energy law to t = 4.5 but erodes parts thinner than ~3
-    cells (README "Known limits"), so no configuration sets it. One of 0, 4, 6, …, 24.
+    energy rise near equilibrium); 0 = none (default: the paper's scheme exactly). 16 restores
+    the energy law on the paper's ellipsoid at 32³ but erodes parts thinner than ~3 cells
+    (docs/validation.md, "Long runs at 32³ and the filter"), so no configuration sets it. One of
+    0, 4, 6, …, 24.
     ``filter_time``: its time scale τ_f (> 0, default 2e-3, the stabilised step at 32³ with
     gain 1000): each step applies it with the strength σ = min(1, dt/τ_f), so that its effect
     per unit time does not depend on the step.
@@ -108,18 +109,16 @@ class Params:
     ``net_force``: ``"removed"`` (default) subtracts from the membrane force its resultant,
     spread along the membrane as ``δ_ε ∫F / ∫δ_ε``, so that the internal forces of the
     membrane push the fluid with zero net force as the continuous ones do; ``"kept"`` leaves
-    the discrete force as it is (the centred eq-27 bending force has a resultant of up to 7 %
-    of Σ|F| per component on irregular shapes, and the paper's ellipsoid then swims through
-    the box).
+    the discrete force as it is (the centred eq-27 bending force has a resultant, with which
+    the paper's ellipsoid swims through the box; docs/validation.md, "Net force of the eq-27 bending force").
 
     ``area_gradient``: the direction of the area-constraint force (with ``area_constraint`` > 0),
     ``"shape"`` (default, H δ_ε n) or ``"variational"`` (the exact gradient of the discrete area
     it holds; :func:`vesiflow.numerics.forces.area_gradient`). On the paper's ellipsoid at 64³
-    (κ = 1e6, gain 1000) the first lets an m = 2 mode of the rim grow from t ≈ 0.7 while the
-    energy rises; the second does not (max|u| 9.4e-3 at t = 1.6, against 0.7), but the
-    marching-cubes area drifts 4× more (−1.36 % against −0.33 % at t = 1.6, τ 0.6585 against
-    0.6479 from 0.6436): the discrete area it holds exactly is aliased on the grid. In the
-    default sweep (32³) it leaves no case resolved (marching-cubes area drift 1.7–6.1 %).
+    the first lets an m = 2 mode of the rim grow while the energy rises and the second does not,
+    but the second lets the marching-cubes area drift more (the discrete area it holds exactly is
+    aliased on the grid) and leaves no case of the default sweep resolved, so no configuration
+    sets it (docs/validation.md, "64³ with the area constraint").
     """
 
     Re: float = 0.01

@@ -40,14 +40,11 @@ does not intersect itself and (``c0 = 0``) the Willmore bound ``e ≥ 1`` holds;
 step is halved, and a branch ends (NaN) where the step falls below ``1e-4``, or at once
 where a shape stays under-resolved at the cap (a closing neck).
 
-Results (``c0 = 0``, default grid; ``python -m vesiflow.model.reference``)
------------------------------------------------------------------
-Prolate and oblate energies cross at τ = 0.6511, oblate and stomatocyte at τ = 0.5912
-(SBL quote 0.652 and 0.592); the oblate branch ends by pole contact at τ ≈ 0.503, the
-stomatocyte branch at a fold at τ ≈ 0.661; e(0.8) = 1.3874 (prolate), 1.4525 (oblate);
-near the sphere ``e ≈ 1 + 2(1 - τ)`` on both. Energies are converged to ~1e-12
-(prolate/oblate, 32 modes) and ~1e-10 (stomatocyte, 96 modes). The tests recompute
-rather than assume these numbers.
+Results
+-------
+``python -m vesiflow.model.reference`` prints the branches and their crossings; the figures
+(crossings against SBL's, branch ends, convergence of the energies) are in docs/validation.md,
+"Axisymmetric reference branches". The tests recompute rather than assume them.
 
 Diagnostics per shape: the KKT residual of the discrete problem, the spectral tail, the
 smallest eigenvalue of the reduced Hessian, and the relative residual of the continuous
@@ -834,9 +831,9 @@ def branch_energy(branch: str, tau, table: xr.Dataset | str | Path | None = None
     1.00 for ``c0``) once per process. A quintic spline in ``q = ±√(1 - τ)`` (in which
     ``e`` is analytic at the sphere, see :func:`_branch_spline`) through the tabulated
     values; ``ValueError`` outside the tabulated range of the branch (the longest run of
-    consecutive finite values). On the default 0.01 grid the interpolation error is
-    ≤ 1e-7 (measured against direct solves), except within 0.01 of the stomatocyte's fold
-    (τ ≈ 0.661, where e has a square-root singularity): ≤ 2e-5 there.
+    consecutive finite values). Near the stomatocyte's fold e has a square-root singularity,
+    so the interpolation is less accurate there (errors against direct solves:
+    docs/validation.md, "Axisymmetric reference branches").
     """
     _check_branch(branch)
     tb = _table(table, c0)

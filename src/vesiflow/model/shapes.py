@@ -28,11 +28,10 @@ distance is exact to round-off:
 ``method="fmm"`` reproduces the paper's procedure: the raw implicit function (for the
 ellipsoid ``((x−x0)/a)² + ((y−y0)/b)² + ((z−z0)/c)² − 1``, for the dumbbell
 ``min(φ1, φ2, φ3)``) redistanced by :func:`redistance` (scikit-fmm, second order). Its error
-against the exact distance within ``|φ| < 3 Δx``, measured in ``tests/model/test_shapes.py`` for the
-sphere, the paper's ellipsoid and dumbbell and a torus at N = 32, 64 and 128, is at most
-0.22–0.36 Δx (mean 0.04–0.08 Δx), and the maximum does *not* shrink relative to Δx under
+near the interface is a fixed fraction of Δx that does *not* shrink relative to Δx under
 refinement: the fast-marching initialisation next to the interface uses only the axes along
-which φ changes sign, which is first-order accurate where the interface is oblique to the grid.
+which φ changes sign, which is first-order accurate where the interface is oblique to the grid
+(measured in ``tests/model/test_shapes.py``; docs/validation.md, "Initial signed distances").
 
 Geometry
 --------

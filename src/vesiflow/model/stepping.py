@@ -3,12 +3,14 @@
 One explicit step from (φⁿ, uⁿ, pⁿ) — the paper's scheme:
 
 1. membrane geometry and forces at φⁿ: ``F = F_c/Wc + F_e/We`` (+ the optional global area
-   constraint), cell-centred (:mod:`vesiflow.numerics.forces`, renormalised delta of §3.1);
+   constraint, less the resultant when ``Params.net_force == "removed"``), cell-centred
+   (:mod:`vesiflow.numerics.forces`, renormalised delta of §3.1);
 2. fluid: ``uⁿ⁺¹, pⁿ⁺¹`` from the projection step of :class:`vesiflow.numerics.fluid.FluidSolver`
    (implicit diffusion, FFT pressure);
 3. transport: ``φⁿ⁺¹ = φⁿ − dt uⁿ⁺¹·∇φⁿ`` by WENO5 with explicit Euler (§3.1; SSP-RK3 as an
    option), with uⁿ⁺¹ averaged from the faces to the cell centres. The reference stretch r0
-   (variational elastic force) is advected alike. No redistancing.
+   (variational elastic force) is advected alike; then the optional low-pass filter of φ and r0
+   (:mod:`vesiflow.numerics.filtering`, strength ``min(1, dt/filter_time)``). No redistancing.
 
 Stabilised scheme (``time_stepping="stabilised"``)
 -------------------------------------------------
@@ -30,65 +32,29 @@ s5 exceeds ``(2/15π) α/Wc ≈ 0.042 α/Wc`` in this model), m = 3/2 the stretc
 ``q²``. It is the linearised backward-Euler correction ``F(φⁿ⁺¹) ≈ F(φⁿ) − dt K uⁿ⁺¹`` with the
 membrane stiffness K replaced by an isotropic volume operator of the same scaling: it vanishes
 with the velocity, so the steady states (u = 0, ``F = ∇p``) are the explicit scheme's, and it is
-a consistent O(dt) perturbation of the transient. The damping form ``uⁿ⁺¹`` rather than
+a consistent O(dt) perturbation of the transient, which it slows (every velocity mode of wave
+number k by the factor 1 + dt (s5 k³ + s3 k)). The damping form ``uⁿ⁺¹`` rather than
 ``uⁿ⁺¹ − uⁿ`` makes every linear mode decay monotonically (no oscillating velocity memory).
 
 The global area constraint (a rank-one stiffness ``κ/S0 · g gᵀ`` with g the area gradient,
 ``H δ n`` or the exact gradient of the discrete area, ``Params.area_gradient``) is taken
 implicitly instead: ``S^{n+1} ≈ Sⁿ + dt ⟨g, uⁿ⁺¹⟩`` gives ``uⁿ⁺¹ = u₀ − (κ dt/S0) X w`` with ``u₀``
 the step with the explicit constraint force, ``w`` the fluid response to g (one more fluid
-solve) and ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). With the
-constraint force left explicit, κ = 1e6 at 100× the explicit dt goes unstable (32³ prolate:
-total energy 196 → 337 by t = 0.017, max|u| 190). Time step: ``dt = dt_safety · min(dt_gain · dt_bending,
-cfl Δx / max|uⁿ|)``, and a step whose new velocity violates the CFL condition is redone with
-``dt_safety · cfl Δx / max|uⁿ⁺¹|`` (a fluid step only: the forces depend on φⁿ).
+solve) and ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison); left explicit, a stiff
+constraint is unstable at the stabilised step. Time step: ``dt = dt_safety · min(dt_gain ·
+dt_bending, cfl Δx / max|uⁿ|)``, and a step whose new velocity violates the CFL condition is
+redone with ``dt_safety · cfl Δx / max|uⁿ⁺¹|`` (a fluid step only: the forces depend on φⁿ).
+Defaults ``stabiliser_bending = 0.3``, ``stabiliser_stretching = 0.1``, ``dt_gain = 100``: the
+stretching term is what lets every gain be stable, not only the bending limit be lifted.
 
-Defaults ``stabiliser_bending = 0.3``, ``stabiliser_stretching = 0.1``, ``dt_gain = 100``.
-Measured (prolate τ = 0.9, R0 = 0.2, paper parameters, 200 adaptive steps, "stable" = finite,
-max|u| not growing, total energy never up by more than 1e-3 between samples 10 steps apart):
-with ``stabiliser_stretching = 0`` the largest stable gain is 143 at 24³ and 311 at 32³
-(a low-q stretching limit near dt ≈ 7e-4); with 0.1 every gain tried up to 61440 is stable
-at 24³ and 32³ (dt then CFL-limited). ``bench/stabilised.py`` compares the two schemes.
-Longer runs (README, "Time stepping"): the paper's dumbbell and ellipsoid at 64³ (gain 1000)
-run to t = 4.5 (the ellipsoid in 16.4 min; with the bending force's resultant kept,
-``Params.net_force``, it swims through the box and blows up at t = 4.216); the
-32³ prolate without area constraint (gain 100) turns unstable after t ≈ 0.66, earlier with a
-smaller dt — a spatial defect of the bending force (``bench/energy_budget.py``), not of the
-time stepping. The stabiliser slows every velocity mode of wave number k by the factor
-1 + dt (s5 k³ + s3 k) (≈ 4 at the shape scale of the paper's 64³ cases): transients are
-slower, equilibria unchanged.
-
+Band box
+--------
 The geometry and forces of step 1 are evaluated on the bounding box of the membrane band
-|φ| ≤ ε|∇φ| grown by ``BOX_MARGIN`` = 4 cells and scattered into the full array
-(:class:`BandGeometry`): the result is the full-grid one to round-off (it is bit-identical in
-the tests), at a cost proportional to the box (at 64³ the paper's ellipsoid box is 29 % of the
-grid). The diagnostics reuse the geometry of the state they measure, which the next step
-then finds in :meth:`Stepper.geometry`'s cache.
-
-Cost (``bench/step.py``, paper ellipsoid, paper parameters, median ms per step on the shared
-2-core machine, load average 1.3–1.7 while measured)::
-
-    N      step    forces   fluid   transport (φ and r0)   | full-grid forces
-    32     13.4     7.0      4.2      2.0                 |  11.7 (7.6 forces)
-    64     50.7    18.1     21.7      9.9                 |  95.9 (53.7)
-    128   371     121      178       68                   | 1228 (860)
-
-Since the band box is found from the sign-change box (:func:`band_box`, 16 → 3 ms at 64³):
-10.1 ms at 32³ (forces 5.6, fluid 2.8, transport 1.3) and 47.8 ms at 64³ (17.4, 20.7, 9.2),
-measured with another run on one of the two cores; the stabilised step 49.5 ms at 64³. With
-the Numba force kernels (:mod:`vesiflow.numerics._force_kernels`), on the idle machine whose speed
-still varies by ~1.5× from run to run: 9–11 ms at 32³ (forces 3.9–5.6) and 31–44 ms at 64³
-(forces 9.5–12, fluid 13–23, transport 6–9; least single step 25.5 ms), against 45–53 ms with
-the numpy forces (18.8–24.6) in alternated runs; the stabilised step 28.5–42 ms.
-
-The fluid step (FluidSolver, ``bench/fluid.py``) is at its FFTW floor: eight 3-D r2r
-transforms of ~1.2–2 ms each at 64³ (six for the three velocity Helmholtz solves, two for the
-pressure), 13–21 ms with the scaling kernels; FFTW_PATIENT plans were not faster. Until then
-the 25 ms/step target at 64³ was reached only on the least loaded steps. Since :func:`band_box`
-became one Numba kernel (:mod:`vesiflow.model._band_kernels`; 3.2 → 0.8 ms with the near mask it
-hands to the box geometry) the median meets it in the machine's quiet spells: 22–26 ms at 64³
-(median of 40–60 steps; least step 19.5 ms), 33–43 ms in its slow ones. The filter of ``filter_order`` adds
-1.6–2.5 ms per field (φ, r0) at 64³.
+|φ| ≤ ε|∇φ| grown by ``BOX_MARGIN`` = 4 cells (the reach of the eq-27 stencils) and scattered
+into the full array (:class:`BandGeometry`): the result is the full-grid one to round-off
+(bit-identical in the tests), at a cost proportional to the box. The box is found by one Numba
+kernel (:mod:`vesiflow.model._band_kernels`). The diagnostics reuse the geometry of the state
+they measure, which the next step then finds in :meth:`Stepper.geometry`'s cache.
 
 Time-step limits (explicit membrane forces)
 -------------------------------------------
@@ -98,29 +64,14 @@ Time-step limits (explicit membrane forces)
 * stretching:  ``dt_stretching = C_STRETCHING · Δx · We / λ``,   ``C_STRETCHING = 30``
 * advection:   ``dt_cfl = cfl · Δx / max|u|`` (WENO5 + Euler).
 
-The viscosity is 1; a configured ``dt`` above ``dt_safety·min(dt_bending, dt_stretching)`` is
-refused with a message that gives the limit.
+The constants are measured stability limits of this scheme (``bench/dt_limits.py``: bisection
+for the largest fixed dt at which 200 steps of a relaxing prolate stay finite, bounded and
+energy-decreasing), rounded down; the paper's parameters are bending-limited. The viscosity is
+1; a configured ``dt`` above ``dt_safety·min(dt_bending, dt_stretching)`` is refused with a
+message that gives the limit.
 
-Calibration (``bench/dt_limits.py``): bisection on a fixed dt for the largest dt at which 200
-steps from a relaxing prolate (τ = 0.9, R0 = 0.2, u = 0, Re = 0.01) stay finite, keep max|u|
-bounded and never increase the total energy (relative 1e-6 between samples 10 steps apart);
-bracket 2 %. Bending regime λ = 0, Wc = 0.3; stretching regime We = 1e-4, λ = 1 with a weak
-bending drive Wc = 1e3; the paper's parameters for the record (C in units of Δx³Wc/α)::
-
-    N     bending C_b    stretching C_s    paper (dt_max)
-    16    0.613          41.0              4.39e-5   (C_b 0.59)
-    24    0.626          38.4              1.33e-5   (C_b 0.61)
-    32    0.640          36.8              5.73e-6   (C_b 0.63)
-    48    0.668          35.2              1.81e-6   (C_b 0.67)
-    24, 800 steps: C_b 0.600, C_s 36.8 (a longer horizon lowers them by 4 %)
-
-C_b is flat in N (the Δx³ law holds); C_s falls slowly (≈ Δx^-0.14 on top of Δx; extrapolated
-≈ 34 at 64³, 31 at 128³). The constants are rounded down below the 800-step values. At
-Re = 0.001, N = 16 the bending C_b is 0.53 (against 0.61 at Re = 0.01): the limits are nearly,
-not exactly, Re-independent at the paper's Re. The paper's parameters are bending-limited at
-every N measured (their dt_max is within 3 % of the bending-only one), so at 64³ the step is
-``0.5 · 0.5 · Δx³ · 0.3 ≈ 2.9e-7`` — the prototype's 2e-6 quoted in issue 4 (C_b = 2.2) was not
-reproduced on this scheme: here it is unstable at every N ≥ 16.
+Measurements (stability limits, stable gains, long runs, cost per step): docs/validation.md,
+"Time stepping", "Energy law" and "Cost".
 """
 
 from __future__ import annotations

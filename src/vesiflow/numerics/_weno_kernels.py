@@ -136,8 +136,8 @@ def _add_axis(m3, m2, m1, c0, p1, p2, p3, vel, ih, eps, z, acc):
     values are selected per cell, so the loop vectorises (one WENO evaluation per cell).
 
     The weight rule is chosen once per row: each loop passes a literal flag to the (inlined)
-    cell term, so both compile without a per-cell branch (a branch on ``z`` inside the loop
-    measured 13 % slower for the Jiang–Shu path at 64³).
+    cell term, so both compile without a per-cell branch (a branch inside the loop slowed the
+    Jiang–Shu path; docs/validation.md, "Cost").
     """
     if z:
         for k in range(acc.shape[0]):

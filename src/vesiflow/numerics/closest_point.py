@@ -6,7 +6,7 @@ integrals of :mod:`vesiflow.numerics.integrals` and :mod:`vesiflow.numerics.forc
 mix the zero set with its neighbouring level sets. Evaluated on the signed distance of the zero
 set instead, they measure the zero set alone: :func:`zero_set_bending_energy` is the bending
 energy of the membrane itself, the quantity against which a discrete energy E_h can be judged
-(README "Known limits": along the paper's ellipsoid at 32³ it rises by 20 % while E_h rises by 4 %).
+(docs/validation.md, "Long runs at 32³ and the filter").
 
 How. φ is interpolated by the quintic B-spline of :func:`scipy.ndimage.map_coordinates`
 (mirror boundaries), and each cell centre x within ``band_cells`` cells of the interface (by
@@ -17,15 +17,15 @@ SIAM J. Sci. Comput. 23, 230), in the damped form used here:
     y ← y + ½ min(1, ½/|t|) t,   t = (x − y) − ((x − y)·n) n   (along it, towards x)
 
 with ∇f by centred differences of the spline (step 1e-3 cells). The distance is
-sign(φ(x)) |x − y|; cells farther out get ∓``band_cells`` Δx. Accuracy (tests/numerics/test_closest_point.py):
-on a sphere described by a φ whose |∇φ| varies by ±40 % the band error is 2.3e-3, 7.6e-5 and
-5.3e-7 at 16³, 32³ and 64³ (order ≈ 5–7), and the bending energy on the result equals the
-exact distance's to 1e-5. Where the zero set is thinner than about two cells (the paper's
-ellipsoid's rim at 32³) the spline cannot represent it and the iteration does not converge
-there (``residual`` reports max |f(y)| in cells).
+sign(φ(x)) |x − y|; cells farther out get ∓``band_cells`` Δx. The spline is fifth order, so
+the band error converges at high order even where |∇φ| is far from 1, and the bending energy on
+the result is that of the zero set to the accuracy of the energy itself (docs/validation.md,
+"Closest-point distance of the zero set"; tests/numerics/test_closest_point.py). Where the zero
+set is thinner than about two cells (the paper's ellipsoid's rim at 32³) the spline cannot
+represent it and the iteration does not converge there (``residual`` reports max |f(y)| in
+cells).
 
-Cost: a few seconds at 32³, ~15 s at 64³ (scipy, single thread); a diagnostic for snapshots,
-not for every record.
+Cost: seconds per call (scipy, single thread): a diagnostic for snapshots, not for every record.
 """
 
 from __future__ import annotations

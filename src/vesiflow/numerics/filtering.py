@@ -3,25 +3,20 @@
 Why. The forces of :mod:`vesiflow.numerics.forces` are built from centred differences, whose symbols
 vanish or saturate at the grid scale: a wrinkle of the level set two to three cells long is
 nearly invisible to n, H and the eq-27 force, so nothing resists it, while the upwind WENO
-transport keeps seeding it. Along a long relaxation the zero set roughens: in the paper's
-ellipsoid at 32³ the near-grid-scale share of the band-windowed distance function grows 8×
-by t = 4 and the bending energy of the zero set (measured on a closest-point redistanced copy)
-rises by 20 %, while the regularised energy, which averages over the band, rises by 4 % —
-a large part of the energy-law defect of ``bench/energy_budget.py`` at that resolution.
-Removing the grid-scale content after each transport step restores the energy law there (to
-t = 4.5, tests/runs/test_simulate.py). It does not at 48³–64³, where the eq-27 force's own
-inconsistency dominates, and it erodes parts thinner than ~3 cells (README, "Known limits"):
-it is an option (``Params.filter_order``, default 0), not the paper's scheme.
+transport keeps seeding it. Along a long relaxation the zero set roughens, and the bending
+energy of the zero set rises faster than the regularised energy, which averages over the band.
+Removing the grid-scale content after each transport step restores the energy law on the
+paper's ellipsoid at 32³ (tests/runs/test_simulate.py). It does not at 48³–64³, where the eq-27
+force's own inconsistency dominates, and it erodes parts thinner than ~3 cells: it is an option
+(``Params.filter_order``, default 0), not the paper's scheme (docs/validation.md, "Long runs at
+32³ and the filter" and "48³ and 64³").
 
 Strength. A step applies ``F_σ f = f − σ (−δ²/4)^p f`` per axis with σ = min(1, dt/τ_f)
 (``Params.filter_time`` τ_f): a hyperdiffusion of the grid-scale content with the time scale
 τ_f, the same per unit time whatever the step. Applied at full strength once per step
-(σ = 1) its effect would grow with the number of steps: measured on the paper's ellipsoid at
-64³ (stabilised, gain 1000, dt = 2.9e-4) that injects energy (+1.7e-3 bending and +6e-3
-elastic per application early on; the total rose 287 → 292 between t = 0.1 and 0.3), while
-σ = dt/τ_f = 0.12 gives an energy that falls at every record to t = 0.46 (then it swings by
-±3 %, as the unfiltered run does); with the explicit scheme's tiny steps σ = 1 eroded
-under-resolved shapes.
+(σ = 1) its effect would grow with the number of steps: with the large stabilised steps that
+injects energy at 64³, and with the explicit scheme's tiny steps it eroded under-resolved
+shapes.
 
 What. The explicit filter of order 2p (Kennedy & Carpenter 1994, Appl. Numer. Math. 14, 397;
 the explicit counterpart of the Padé filters of Lele 1992 and Visbal & Gaitonde 2002), applied
@@ -32,10 +27,9 @@ along x, then y, then z::
 a (2p+1)-point stencil ``f_i − Σ_m c_m f_{i+m}`` with ``c_m = (−1)^m C(2p, p+m) / 4^p``
 (:func:`stencil`). Its transfer function is ``T(θ) = 1 − sin^{2p}(θ/2)`` per axis (θ = k Δx,
 :func:`transfer`): T = 0 at the grid scale θ = π (the checkerboard is removed in one
-application), 1 − 2⁻ᵖ at four cells per wavelength, 1 − O(θ^{2p}) for resolved modes. For
-the default p = 8 a mode of eight cells per wavelength loses 2·10⁻⁷ per application, one of
-six cells 1.5·10⁻⁵. At a wall the stencil reads ghost values from the quintic polynomial
-through the six nearest cells (exact for polynomials of degree ≤ 5, so the filter is
+application), 1 − 2⁻ᵖ at four cells per wavelength, 1 − O(θ^{2p}) for resolved modes (for
+p = 8 a mode of eight cells per wavelength loses sin¹⁶(π/8) ≈ 2·10⁻⁷ per application). At a
+wall the stencil reads ghost values from the quintic polynomial through the six nearest cells (exact for polynomials of degree ≤ 5, so the filter is
 O(Δx⁶) there; :func:`extrapolation_weights`), periodic axes wrap. The filtered field keeps
 the sign structure of a smooth φ and is not a redistancing: |∇φ| (the stretch of §3.1) is
 changed only at the grid scale.

@@ -69,8 +69,9 @@ like the explicit Euler transport of the level set in §3.1). With ``α = Re/dt`
 
 A steady state of the scheme is exactly the discrete (MAC) Stokes/Navier–Stokes system
 ``−Δ_h u + G p = f − Re N(u)``, ``D u = 0``; the pressure keeps the mean of ``pⁿ`` (zero
-from a zero start). Measured orders (tests/numerics/test_fluid.py, N = 16, 32, 64): velocity 2.00,
-pressure 1.7–1.9 (the MAC no-slip wall layer), Poisson and Helmholtz solves 1.99.
+from a zero start). The scheme is second order in space for the velocity, slightly less for
+the pressure near no-slip walls (the MAC wall layer); measured orders are in
+docs/validation.md, "Fluid solver" (tests/numerics/test_fluid.py).
 
 Typical use::
 

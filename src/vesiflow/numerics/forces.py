@@ -45,14 +45,11 @@ A third force, ``form="variational"`` of :func:`bending_force`, is the exact gra
 discrete energy E_h = Σ A(H)δ Δx³ with respect to the cell values of φ
 (:func:`bending_variation`, by the transposed stencils; tested against finite differences),
 ``F = [(∂E_h/∂φ)/Δx³] Dφ``, for which d/dt E_h = −Σ F·u Δx³ exactly under φ_t = −u·Dφ. It is
-the eq-27 force in the continuum, but it contains the derivatives of δ_ε, whose scale is ε:
-at a fixed ε it converges to the eq-27 force (slowly: ‖Fv − F27‖/‖F27‖ = 14, 11, 6.6, 4.7
-at N = 24…64 on an ellipsoid), at the production ε = 1.5Δx it does not (6.7, 11, 23, 39).
-Coupled to the fluid it is useless: the run lowers the (aliased) discrete energy below the
-sphere's by driving grid-scale motions (``bench/energy_budget.py --bending variational``:
-E_c/Wc 166 → 148 on the 32³ prolate, velocities 10–30× those of eq 27) — the measurement
-behind the issue's remark that an exactly variational bending force was not stable. It is
-kept as a diagnostic of how far the eq-27 force is from the energy's gradient.
+the eq-27 force in the continuum, but it contains the derivatives of δ_ε, whose scale is ε: at
+a fixed ε it converges to the eq-27 force, at the production ε = 1.5Δx it does not, and coupled
+to the fluid it lowers the aliased discrete energy by driving grid-scale motions. It is kept as a
+diagnostic of how far the eq-27 force is from the energy's gradient (docs/validation.md, "The
+exactly variational bending force").
 
 Elastic (area) force (§3.1)
 ---------------------------
@@ -82,31 +79,29 @@ law ``E'(r) = λ(r − 1)``, ``W(s) = λ/2 (s − 1)²`` (:class:`LinearElasticL
   satisfies ``d/dt E_h = −Σ F·u Δx³`` **exactly** for the semi-discrete transport
   ``φ_t = −u·Dφ`` with the same D (r0 held fixed; an advected r0 adds Σ ∂E_h/∂r0 · r0_t,
   which this force does not contain). It is a normal force, ``G Dφ``; in the continuum it is
-  ``(w_φ − div w_g) ∇φ`` and differs from the paper's form by a gradient. This is the form a
-  prototype found stable when coupled to the fluid.
+  ``(w_φ − div w_g) ∇φ`` and differs from the paper's form by a gradient. It is the default
+  (``Params.elastic_form``).
 
-Accuracy of the virtual-work identity (measured by :mod:`vesiflow.analysis.verify`)
--------------------------------------------------------------------------
+Accuracy of the virtual-work identity
+-------------------------------------
 At a fixed ε the discrete bending and paper-form elastic identities converge at second order
 (the continuum identity being exact at finite ε). At the production ε = 1.5 Δx the midpoint
 sum of the energy carries grid aliasing of ζ (its Fourier transform at the lattice frequencies,
 ε|k| = 3π√2, … for ε/Δx = 1.5, does not shrink when ε/Δx is fixed), so d/dt E_h and −Σ F·u
-agree only to a floor of about 1–5 % that does not decrease with N. The forces themselves
-converge (sphere, tori, eq 2 against eq 27); only the energy is a noisy diagnostic of them.
-The variational elastic force has no such floor: it is the exact derivative of the (aliased)
-discrete energy.
+agree only to a floor that does not decrease with N. The forces themselves converge (sphere,
+tori, eq 2 against eq 27); only the energy is a noisy diagnostic of them. The variational
+elastic force has no such floor: it is the exact derivative of the (aliased) discrete energy.
+Measured by :mod:`vesiflow.analysis.verify`; the figures are in docs/validation.md, "Membrane
+forces and the paper's theorem".
 
-Cost
-----
+Implementation
+--------------
 :class:`MembraneGeometry` computes ∇φ, |∇φ|, n, H, G and δ_ε once and is shared by the
 forces and energies (``geometry=``); the fluid solver should build one per time step. The
 geometry, the delta, the eq-27 bending force and the variational elastic force run through
-the fused Numba kernels of :mod:`vesiflow.numerics._force_kernels` (bit-identical to the numpy code,
-kept as the reference: ``forces._KERNELS = False``; tests/numerics/test_force_kernels.py). Measured by
-``bench/step.py`` (paper ellipsoid, its 56×56×24 band box, alternated runs): the forces of one
-step 17–25 ms (numpy) → 9.5–12 ms (kernels) at 64³, 5.5–6 → 3.3–4.6 ms at 32³. The numpy
-path alone (full 64³ grid, :func:`vesiflow.analysis.verify.timing`): geometry 35–50 ms, eq-27 bending
-12–16 ms, eq 2 7–10 ms, paper elastic ~5 ms, variational elastic 11–15 ms.
+the fused Numba kernels of :mod:`vesiflow.numerics._force_kernels` (equal to the numpy code to
+round-off, which is kept as the readable reference: ``forces._KERNELS = False``;
+tests/numerics/test_force_kernels.py).
 """
 
 from __future__ import annotations
@@ -767,11 +762,10 @@ def area_gradient(phi: np.ndarray | None, grid: Grid, *, form: str = "shape", de
 
     ``form="shape"`` (default): ``g = H δ_ε n``, the continuum shape gradient of the area
     (dS/dt = ∫ H u·n ds). At ε = 1.5Δx it is not the gradient of the discrete S_h = Σ δ_ε Δx³,
-    whose midpoint sum carries the grid aliasing of ζ: for the straining flow u = (x, −y, 0) on
-    an ellipsoid of axes 0.3, 0.25, 0.2 it gives a rate 11 % below the exact rate of S_h at
-    32³ and 30 % above it at 64³ (``tests/numerics/test_forces.py``). Times the constraint's
-    multiplier κ(S/S0 − 1) (≈ −570 on the paper's ellipsoid at 64³, κ = 1e6) that error feeds
-    energy into such motions.
+    whose midpoint sum carries the grid aliasing of ζ: for a straining flow its rate misses the
+    exact rate of S_h by tens of per cent at 32³–64³, and times the constraint's multiplier
+    κ(S/S0 − 1) that error feeds energy into such motions (docs/validation.md, "The two area
+    gradients").
 
     ``form="variational"``: ``g = −(∂S_h/∂φ)/Δx³ · Dφ``, the exact gradient of S_h under the
     centred transport φ_t = −u·Dφ (the variational force of :func:`elastic_force` with the

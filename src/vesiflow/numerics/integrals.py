@@ -18,12 +18,13 @@ integrals are, with m₂ = ∫ r² ζ(r) dr = 1/3 − 2/π²,
     ∫ (1 − H_ε) dx = V + (m₂ ε²/2) ∫_Γ H ds + O(ε⁴)
     ∫ H² δ_ε dx    = ∫_Γ H² ds + m₂ ε² ∫_Γ (H² − G)(H² − 4G) ds + O(ε⁴).
 
-With ε = 1.5 Δx these are O(Δx²) and, for the thin shapes of a sweep at 32³, large: the
-paper's ellipsoid has τ = 0.684 instead of 0.6435. By default (``corrected=True``) :func:`area`
+With ε = 1.5 Δx these are O(Δx²) and, for the thin shapes of a sweep at 32³, large (several
+per cent in τ for the paper's ellipsoid). By default (``corrected=True``) :func:`area`
 and :func:`volume` subtract the leading terms, with ∫G ds and ∫H ds taken by the same delta,
 and measure the stretch |∇φ| that normalises the delta with fourth-order differences (the
-second-order |∇φ| adds its own O(Δx²) to the area). The corrected τ of the paper's ellipsoid
-is 0.6498 at 32³ and 0.6432 at 64³ (bench/geometry_convergence.py). The bending energy is left
+second-order |∇φ| adds its own O(Δx²) to the area); the resulting errors are in
+docs/validation.md, "Area, volume, τ and bending energy" (bench/geometry_convergence.py). The
+bending energy is left
 uncorrected: its smoothing term is smaller than, and of the opposite sign to, the
 curvature's own discretisation error, so subtracting it makes the total error larger.
 ``corrected=False`` gives the plain regularised integrals of the paper.

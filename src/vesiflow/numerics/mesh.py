@@ -4,26 +4,20 @@ An independent measure of the membrane's area and enclosed volume (and so of τ,
 the diagnostics. The regularised integrals of :mod:`vesiflow.numerics.integrals` (∫δ_ε, ∫(1 − H_ε))
 average over the level sets of φ in the band |φ| < ε|∇φ|; they are accurate while φ is close
 to a distance function, but no redistancing is done during a run (§3.1), and the flow
-spreads and compresses the level sets next to the membrane (the stretch |∇φ| ranges over
-0.3–1.1 on the band of a 32³ prolate by t = 0.6). Those integrals then measure the band, not
-the membrane: the 32³ prolate τ = 0.9 reads τ = 1.0045 at t = 0.3 (impossible for any surface),
-where the triangulated zero set reads 0.9968. The marching-cubes surface depends on φ only
+spreads and compresses the level sets next to the membrane; those integrals then measure the
+band, not the membrane (they can even read τ > 1). The marching-cubes surface depends on φ only
 through its zero crossings on the grid edges (linear interpolation between the two cells of
 a sign change), not on |∇φ| elsewhere.
 
-Accuracy (measured, ``tests/numerics/test_mesh.py``): the triangles are chords of the surface, so area
-and volume are biased low at second order — on a sphere of radius 0.3 the area by −1.34e-2,
-−3.42e-3, −8.5e-4, −2.1e-4 and the volume by −2.5e-2, −6.5e-3, −1.6e-3, −4.0e-4 at
-N = 16, 32, 64, 128 (a ratio of 4.0 per doubling); τ by −1.3e-3 at 32³ (the two biases nearly
-cancel in V/S^{3/2}). Drifts from t = 0 cancel most of it. The bias-corrected regularised
-integrals are more accurate on a distance function (area −2.6e-4 at 64³); the two agree
-there, and where they part the level set has been distorted.
+Accuracy: the triangles are chords of the surface, so area and volume are biased low at second
+order (τ much less: the two biases nearly cancel in V/S^{3/2}); drifts from t = 0 cancel most
+of it. On a distance function the bias-corrected regularised integrals are the more accurate;
+where the two estimates part, the level set has been distorted. Figures: docs/validation.md,
+"Marching-cubes measures of the zero set" (tests/numerics/test_mesh.py).
 
 skimage computes the vertices in float32; each is recomputed here in float64 as the zero of
 the linear interpolant on its grid edge, so a sub-box gives the full grid's surface to
 round-off.
-
-Cost: 1.4 ms at 32³, 6 ms at 64³ on the full grid (skimage); less on the band box.
 """
 
 from __future__ import annotations

@@ -17,10 +17,9 @@ Support: both deltas (and H_ε) are restricted to the cells within
 :func:`interface_reach` cells (4 for ε = 1.5 Δx) of a sign change of φ (:func:`near_interface`). Without
 redistancing nothing stops the flow from squeezing far-field level sets until φ/|∇φ| < ε
 where there is no zero crossing near; the renormalised formula would then put a "ghost
-membrane" there (tested with such a φ: the area doubles). This is a safeguard: in the runs
-examined so far (the paper's ellipsoid at 64³ to t = 4.5) no such cell arose, and the true band
-lies within ε (1.5 cells) of the zero set, well inside the reach, so the restriction changes
-nothing there.
+membrane" there (tests/numerics/test_integrals.py). This is a safeguard: the true band lies
+within ε (1.5 cells) of the zero set, well inside the reach, so the restriction changes nothing
+there.
 
 Why ε = 1.5 Δx: the Fourier transform of ζ, sin(ω)/ω · π²/(π² − ω²), vanishes at ω = 2πmε/Δx
 for every integer m ≠ 0 when ε/Δx is a half-integer, so the discrete sum Σ Δx (1/ε)ζ(x_j/ε)

@@ -65,8 +65,8 @@ def medial_radii(points: np.ndarray, normals: np.ndarray, direction: float, tol:
     Denoising: a q closer to s than ``min_separation``, or seen from the new centre less than
     ``min_angle`` away from s, is a neighbouring sample offset by projection noise, not
     another part of the membrane (two sides of a sheet or a neck are seen ~180° apart), and
-    is passed over. Seen in runs at 32³: samples 0.26 and 0.22 cells apart, 0.07 and 0.19
-    cells out of plane, gave 0.5- and 0.13-cell balls on a 12-cell-thick vesicle. The price:
+    is passed over (without the rule, such pairs in runs at 32³ gave sub-cell balls on a
+    12-cell-thick vesicle; tests/numerics/test_topology.py). The price:
     the rim of a spheroid (the end of its medial axis, where the contacts merge) reads as the
     thickness a little inside the rim, above 2/κ_max."""
     from scipy.spatial import cKDTree

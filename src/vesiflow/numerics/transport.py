@@ -36,17 +36,14 @@ velocity component is positive and ``D⁺`` otherwise.
 
 WENO-Z weights (``weights="z"``): the same candidates and S_k, with ``τ₅ = |S₁ − S₃|``,
 ``α_k = d_k (1 + (τ₅ / (S_k + ε))^p)``, ``p = 2`` and ``ε = 10⁻⁶`` (:data:`EPS_WENO_Z`: the
-same divided-difference units and value as for Jiang–Shu; ε = 10⁻⁴⁰, the value Borges et
-al. use, gives the same errors to 4 digits in the exp(sin 2πx) study below, N = 16…512).
-Where φ is smooth τ₅ ≪ S_k and the weights stay much closer to d than the Jiang–Shu ones,
-whose deviation is O(h²), and O(h) where φ_xx = 0, which costs Jiang–Shu its fifth order
+same divided-difference units and value as for Jiang–Shu; the ε = 10⁻⁴⁰ of Borges et al.
+gives the same errors). Where φ is smooth τ₅ ≪ S_k and the weights stay much closer to d than
+the Jiang–Shu ones, whose deviation is O(h²), and O(h) where φ_xx = 0, which costs Jiang–Shu its fifth order
 there (Henrick, Aslam & Powers 2005); p = 2 keeps WENO-Z fifth order at such points. Where
 a stencil crosses a kink of φ, τ₅ is as large as that stencil's S_k and its weight still
-vanishes (no overshoot). Measured in tests/numerics/test_transport.py: on sin 2πx the errors are
-those of the linear weights to 5 digits, 7× below Jiang–Shu; on exp(sin 2πx) (critical
-points) they are 2.4–11× below Jiang–Shu for N = 32…256 and equal to the linear-weight
-errors from N = 64; no overshoot at a kink; the volume error of a translated or rotated
-sphere at N = 32 is 120–220× smaller. The default stays Jiang–Shu, the paper's scheme.
+vanishes (no overshoot). The measured errors of both weight rules are in docs/validation.md,
+"Transport (WENO5)" (tests/numerics/test_transport.py). The default stays Jiang–Shu, the
+paper's scheme.
 
 Boundaries (3 ghost cells per side)
 -----------------------------------
@@ -69,8 +66,7 @@ Notes on the time schemes
 -------------------------
 Explicit Euler with WENO5 is first order in time and, for pure advection, not stable at a
 fixed CFL number: the eigenvalues of the WENO5 operator near the origin lie just outside
-the Euler stability disc, so smooth modes grow slowly (measured on sin 2πx, N = 32: the
-amplitude grows by 50 % in two periods at ``cfl_dt(cfl=0.5)``, by 6 % at cfl = 0.05). It is
+the Euler stability disc, so smooth modes grow slowly (docs/validation.md, "Transport"). It is
 usable when other terms impose time steps far below the advective limit, as the elastic and
 bending forces do in the vesicle model. For transport-dominated runs use "ssp-rk3" (third order, strong-stability
 preserving; stable at ``cfl_dt(cfl=0.5)``). The velocity is frozen over the step in both

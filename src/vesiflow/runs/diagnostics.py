@@ -12,11 +12,8 @@ driving) is that ``total_energy = E_c/Wc + E_e/We (+ the area-constraint energy)
 never increases. The geometry is evaluated on the band box of :mod:`vesiflow.model.stepping`
 (identical to the full grid to round-off) and shared with the next step.
 
-Measured floor of the energy law (tests/model/test_stepping.py, tests/runs/test_simulate.py): strictly
-decreasing along a relaxing τ = 0.9 prolate (N = 20, every step, 600 steps); on a sphere at rest
-it rises by 3e-4 (N = 16), 7e-5 (24), 5e-5 (32) over t = 2e-3; on a near-equilibrium shape
-held by the area constraint (κ = 1e6) it wanders by up to 1e-3 per 50 steps (dt-independent:
-a spatial discretisation floor, not the time step).
+The measured floor of the energy law (at rest, near equilibrium) is in docs/validation.md,
+"Short runs and the floor at rest".
 """
 
 from __future__ import annotations
