@@ -1,6 +1,8 @@
 """netCDF I/O: round trips, CF attributes, provenance, atomic writes."""
 
 import json
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -57,3 +59,32 @@ def test_logged_captures_records_and_failures(tmp_path):
             raise RuntimeError("boom")
     text = log_path.read_text()
     assert "hello from the job" in text and "RuntimeError: boom" in text
+
+
+@pytest.fixture
+def umask():
+    """Set the process umask for one test and restore it afterwards."""
+    old = os.umask(0o022)
+    yield lambda mask: os.umask(mask)
+    os.umask(old)
+
+
+@pytest.mark.parametrize("mask, mode", [(0o022, 0o644), (0o002, 0o664), (0o077, 0o600)],
+                         ids=["umask022", "umask002", "umask077"])
+def test_written_files_follow_the_umask(tmp_path, umask, mask, mode):
+    """netCDF outputs (init.nc, run.nc, summary.nc, sweep.nc all go through write_netcdf) and
+    checkpoints get 0666 less the umask, as a plain open() would give them, not the 0600 of the
+    temporary file; also when they replace an existing file."""
+    from vesiflow.runs import checkpoint
+    from vesiflow.model.stepping import State
+
+    umask(mask)
+    _, ds = _dataset()
+    nc = tmp_path / "out" / "a.nc"
+    io.write_netcdf(ds, nc)
+    io.write_netcdf(ds, nc)  # replacing an existing file
+    phi = ds.phi.values
+    state = State(phi=phi, u=(phi, phi, phi), p=phi, t=0.5, step=3, r0=None)
+    ckpt = checkpoint.save(tmp_path / "out" / "run.ckpt.npz", state, "0" * 64)
+    for path in (nc, ckpt):
+        assert stat.S_IMODE(path.stat().st_mode) == mode, (path.name, oct(path.stat().st_mode))

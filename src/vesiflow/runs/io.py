@@ -3,7 +3,9 @@
 Every dataset vesiflow writes carries ``long_name`` and ``units`` on each variable and
 coordinate, and global attributes ``vesiflow_version``, ``git_commit``, ``created`` and
 ``config`` (the full resolved parameters as JSON). Files are written to a temporary name in the
-same directory and renamed when complete, so a file at the final name is always whole.
+same directory and renamed when complete, so a file at the final name is always whole; the file
+gets the mode a plain ``open(path, "w")`` would give it (0666 less the umask), not the private
+0600 of the temporary file, so a group sharing a results directory can read it.
 """
 
 from __future__ import annotations
@@ -85,10 +87,18 @@ def level_set_variable(phi: np.ndarray, dtype=np.float64) -> xr.Variable:
                         "units": "1"})
 
 
+def _umask() -> int:
+    """The process's file-creation mask (read by setting it and setting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike):
     """Yield a temporary path beside ``path``; when the block succeeds the file is synced to disk
-    and renamed to ``path``, otherwise it is removed and ``path`` is left as it was."""
+    and renamed to ``path``, otherwise it is removed and ``path`` is left as it was. The file
+    ends with mode 0666 & ~umask, as if created by ``open`` (``mkstemp`` makes it 0600)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -96,6 +106,7 @@ def atomic_path(path: str | os.PathLike):
     try:
         yield Path(tmp)
         with open(tmp, "rb") as fh:
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
