@@ -60,3 +60,55 @@ def test_bad_shape_parameters(tmp_path, capsys):
     assert "--tau is required" in capsys.readouterr().err
     assert main(["init", "dumbbell-family", "-n", "32", "--tau", "0.95", "-o", str(out)]) == 2
     assert "reachable range" in capsys.readouterr().err and not out.exists()
+
+
+def _not_netcdf(tmp_path):
+    path = tmp_path / "notes.txt"
+    path.write_text("not a netCDF file\n")
+    return path
+
+
+def _other_netcdf(tmp_path):
+    path = tmp_path / "other.nc"
+    xr.Dataset({"a": ("x", np.arange(3.0))}).to_netcdf(path)
+    return path
+
+
+def _run_like(tmp_path):
+    """A netCDF shaped like a run.nc (phi on snapshot_time), not an initial shape."""
+    path = tmp_path / "run-like.nc"
+    ds = xr.Dataset({"phi": (("snapshot_time", "x", "y", "z"), np.zeros((2, 8, 8, 8)))})
+    ds.attrs.update(Grid(8).to_attrs())
+    ds.to_netcdf(path)
+    return path
+
+
+@pytest.mark.parametrize("make, message", [
+    (_not_netcdf, "is not a netCDF file"),
+    (_other_netcdf, "is a netCDF file but not a vesiflow initial shape file: it lacks 'phi', 'grid_n'"),
+    (_run_like, "it lacks phi(x, y, z) (it has phi(snapshot_time, x, y, z))"),
+], ids=["text-file", "foreign-netcdf", "run-file"])
+def test_run_on_a_file_that_is_not_an_initial_shape(tmp_path, capsys, make, message):
+    """The error names the file, what is wrong with it and what `vesiflow run` expects, instead
+    of xarray's backend error or a KeyError on a grid attribute."""
+    path = make(tmp_path)
+    out = tmp_path / "run.nc"
+    assert main(["run", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(path) in err
+    assert "expected a vesiflow initial shape file written by `vesiflow init`" in err and "phi(x, y, z)" in err
+    assert "IO backends" not in err and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, kind", [
+    (["reduce", "case"], "run"), (["reduce", "sweep"], "case summary"), (["plot", "phase_diagram"], "sweep"),
+])
+def test_reduce_and_plot_name_the_file_they_expected(tmp_path, capsys, argv, kind):
+    for make, message in ((_not_netcdf, "is not a netCDF file"), (_other_netcdf, f"not a vesiflow {kind} file")):
+        path = make(tmp_path)
+        out = tmp_path / "out"
+        assert main([*argv, str(path), "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert message in err and str(path) in err and f"expected a vesiflow {kind} file" in err
+        assert not out.exists()

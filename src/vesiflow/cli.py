@@ -96,17 +96,18 @@ def _cmd_run(args) -> None:
                 pass
         params[key] = value
     Params.from_dict(params)  # validate before reading the input or writing anything
-    if not Path(args.input).exists():
-        raise UsageError(f"initial shape {args.input} does not exist")
     run_case(args.input, params, args.output, threads=args.threads)
 
 
 def _cmd_reduce(args) -> None:
     from vesiflow.analysis.sweep import write_case_summary, write_sweep
+    from vesiflow.runs.io import check_input_file
 
+    if args.what == "case" and len(args.inputs) != 1:
+        raise UsageError("reduce case takes exactly one run.nc")
+    for path in args.inputs:
+        check_input_file(path, "run" if args.what == "case" else "case summary")
     if args.what == "case":
-        if len(args.inputs) != 1:
-            raise UsageError("reduce case takes exactly one run.nc")
         write_case_summary(args.inputs[0], args.output)
     else:
         write_sweep(args.inputs, args.output)
@@ -114,7 +115,9 @@ def _cmd_reduce(args) -> None:
 
 def _cmd_plot(args) -> None:
     from vesiflow.analysis import plotting
+    from vesiflow.runs.io import check_input_file
 
+    check_input_file(args.input, "sweep")
     plotting.FIGURES[args.figure](args.input, args.output)
 
 

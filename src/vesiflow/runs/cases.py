@@ -18,7 +18,8 @@ import xarray as xr
 from vesiflow.grid import Grid
 from vesiflow.model import shapes
 from vesiflow.numerics import integrals
-from vesiflow.runs.io import grid_dataset, grid_from_dataset, level_set_variable, provenance, write_netcdf
+from vesiflow.runs.io import (check_input_file, grid_dataset, grid_from_dataset, level_set_variable, provenance,
+                              write_netcdf)
 
 __all__ = ["CaseSpec", "cases_from_config", "initial_shape_dataset", "write_initial_shape", "run_case"]
 
@@ -163,6 +164,7 @@ def run_case(init_path, params: Mapping | None, out_path, threads: int | None = 
     from vesiflow.runs.simulate import simulate
 
     params = Params.from_dict(params)
+    check_input_file(init_path, "initial shape")  # a clear error for a file of another kind
     with xr.open_dataset(init_path) as init:
         grid = grid_from_dataset(init)
         phi0 = init.phi.values.astype("float64")

@@ -25,7 +25,8 @@ import xarray as xr
 
 from vesiflow.grid import Grid
 
-__all__ = ["atomic_path", "logged", "provenance", "write_netcdf", "grid_dataset", "level_set_variable", "grid_from_dataset"]
+__all__ = ["atomic_path", "logged", "provenance", "write_netcdf", "grid_dataset", "level_set_variable", "grid_from_dataset",
+           "InputFileError", "FILE_KINDS", "check_input_file"]
 
 
 def _git_commit() -> str:
@@ -79,6 +80,51 @@ def grid_dataset(grid: Grid) -> xr.Dataset:
 
 def grid_from_dataset(ds: xr.Dataset) -> Grid:
     return Grid.from_attrs(ds.attrs)
+
+
+class InputFileError(ValueError):
+    """An input file that is missing, not netCDF, or not the kind of vesiflow file expected."""
+
+
+_GRID_ATTRS = ("grid_n", "grid_lower", "grid_upper")
+#: the kinds of vesiflow file a command reads: who writes them, the variables a reader needs
+#: (name -> its dimensions, or None for any) and the global attributes (what
+#: :func:`check_input_file` asks of a file of that kind)
+FILE_KINDS = {
+    "initial shape": ("`vesiflow init` or the workflow (results/cases/<case>/init.nc)",
+                      {"phi": ("x", "y", "z")}, _GRID_ATTRS),
+    "run": ("`vesiflow run` or the workflow (results/cases/<case>/run.nc)",
+            {"time": None, "phi": ("snapshot_time", "x", "y", "z"), "pressure": None}, _GRID_ATTRS),
+    "case summary": ("`vesiflow reduce case` or the workflow (results/cases/<case>/summary.nc)",
+                     {"time": None, "phi_final": None}, ("case", "family", "tau_target")),
+    "sweep": ("`vesiflow reduce sweep` or the workflow (results/sweep.nc)",
+              {"family": ("case",), "tau_final": ("case",), "phi_final": None}, ()),
+}
+
+
+def check_input_file(path: str | os.PathLike, kind: str) -> None:
+    """Raise :class:`InputFileError` naming ``path`` unless it is a netCDF file of ``kind`` (a key of
+    :data:`FILE_KINDS`): a missing file, a file that is not netCDF (xarray's backend error is
+    replaced by what was expected) and a netCDF lacking the variables (with their dimensions) or
+    the attributes of that kind."""
+    made_by, variables, attrs = FILE_KINDS[kind]
+    described = ", ".join(name + (f"({', '.join(dims)})" if dims else "") for name, dims in variables.items())
+    expected = (f"a vesiflow {kind} file written by {made_by}: netCDF with variable(s) {described}"
+                + (f" and attribute(s) {', '.join(attrs)}" if attrs else ""))
+    path = Path(path)
+    if not path.exists():
+        raise InputFileError(f"{kind} file {path} does not exist; expected {expected}")
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            missing = [repr(v) for v in variables if v not in ds.variables] + [repr(a) for a in attrs
+                                                                                 if a not in ds.attrs]
+            missing += [f"{v}({', '.join(dims)}) (it has {v}({', '.join(ds[v].dims)}))"
+                        for v, dims in variables.items() if dims and v in ds.variables and ds[v].dims != dims]
+    except (OSError, ValueError) as exc:  # netCDF4 raises OSError "NetCDF: Unknown file format"
+        raise InputFileError(f"{path} is not a netCDF file ({type(exc).__name__}: {exc}); expected {expected}") from exc
+    if missing:
+        raise InputFileError(f"{path} is a netCDF file but not a vesiflow {kind} file: it lacks "
+                             f"{', '.join(missing)}; expected {expected}")
 
 
 def level_set_variable(phi: np.ndarray, dtype=np.float64) -> xr.Variable:
