@@ -112,3 +112,19 @@ def test_reduce_and_plot_name_the_file_they_expected(tmp_path, capsys, argv, kin
         err = capsys.readouterr().err
         assert message in err and str(path) in err and f"expected a vesiflow {kind} file" in err
         assert not out.exists()
+
+
+def test_sectioned_config_without_section_suggests_it(tmp_path, capsys):
+    """The workflow's own config/config.yaml given to --params without --section: the answer names
+    its sections and suggests --section model,run instead of "unknown parameter(s) ['grid', ...]";
+    with that --section the parameters are accepted (the run then stops at the missing input)."""
+    from pathlib import Path
+
+    config = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
+    init, out = tmp_path / "init.nc", tmp_path / "run.nc"
+    assert main(["run", str(init), "--params", str(config), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "is divided into sections" in err and "pass --section model,run" in err
+    assert "unknown parameter" not in err
+    assert main(["run", str(init), "--params", str(config), "--section", "model,run", "-o", str(out)]) == 2
+    assert "initial shape file" in capsys.readouterr().err and not out.exists()

@@ -46,7 +46,28 @@ def _load_params(path: str | None, section: str | None) -> dict:
                 raise UsageError(f"section {name!r} of {path} must be a mapping")
             merged.update(data[name])
         data = merged
+    else:
+        _refuse_sectioned(path, data)
     return data
+
+
+def _refuse_sectioned(path: str, data: dict) -> None:
+    """A file of sections (the workflow's config/config.yaml) given without ``--section``: name
+    the sections that hold solver parameters instead of reporting them as unknown parameters."""
+    from dataclasses import fields
+
+    from vesiflow.model.params import Params
+
+    known = {f.name for f in fields(Params)}
+    sections = [k for k, v in data.items() if isinstance(v, dict) and k not in known]
+    if not sections:
+        return
+    solver = [k for k in sections if data[k] and set(data[k]) <= known]
+    hint = (f"pass --section {','.join(solver)} to take the solver parameters from its "
+            f"{' and '.join(repr(k) for k in solver)} section{'s' if len(solver) > 1 else ''}"
+            if solver else "pass --section with the sections that hold solver parameters")
+    raise UsageError(f"parameter file {path} is divided into sections ({', '.join(sections)}), like the "
+                     f"workflow's config/config.yaml; {hint}")
 
 
 def _cmd_init(args) -> None:
