@@ -1,5 +1,6 @@
 """Checkpoint and resume: atomic files, refused mismatches, kill (SIGTERM, SIGKILL) and resume."""
 
+import logging
 import signal
 import subprocess
 import sys
@@ -67,13 +68,20 @@ def test_failed_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.npz"]
 
 
-def test_crash_and_resume_equals_the_uninterrupted_run(tmp_path):
+def test_crash_and_resume_equals_the_uninterrupted_run(tmp_path, capsys, caplog):
     reference = simulate(PHI0, GRID, PARAMS, threads=1)
     path = tmp_path / "run.ckpt.npz"
     with pytest.raises(RuntimeError, match="node lost"):
         simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path, observers=[Crash(23)])
-    assert ckpt.load(path)[0].step == 20  # the last checkpoint before the crash
-    resumed = simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path)
+    saved = ckpt.load(path)[0]
+    assert saved.step == 20  # the last checkpoint before the crash
+    capsys.readouterr()
+    with caplog.at_level(logging.INFO, logger="vesiflow"):
+        resumed = simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path)
+    # the resumed run says so, on stderr and in the log: which checkpoint, step and time
+    said = f"resuming from checkpoint {path}: step 20, t = {saved.t:.6g} of t_end = {PARAMS['t_end']:.6g}"
+    assert f"vesiflow: {said}" in capsys.readouterr().err
+    assert said in caplog.messages
     assert not path.exists()  # removed once the run is complete
     # same steps, same diagnostics records; fields equal to round-off (FFTW plans may differ)
     np.testing.assert_array_equal(resumed.step, reference.step)
@@ -161,7 +169,10 @@ def test_kill_and_resume(tmp_path, sig):
         assert proc.returncode == -signal.SIGKILL
     assert ck.exists() and not out.exists()  # nothing at the final name, the checkpoint kept
     assert out.with_name("run.diagnostics.tsv").exists()  # the live diagnostics so far
-    assert subprocess.run(_cli_run(tmp_path, init, out), capture_output=True).returncode == 0
+    saved = ckpt.load(ck)[0]
+    again = subprocess.run(_cli_run(tmp_path, init, out), capture_output=True, text=True)
+    assert again.returncode == 0
+    assert f"vesiflow: resuming from checkpoint {ck}: step {saved.step}, t = {saved.t:.6g}" in again.stderr
     a, b = xr.load_dataset(out), xr.load_dataset(ref_out)
     np.testing.assert_array_equal(a.step, b.step)
     np.testing.assert_allclose(a.phi, b.phi, rtol=0, atol=1e-6)

@@ -17,6 +17,7 @@ import hashlib
 import json
 import logging
 import os
+import sys
 import time as _time
 from pathlib import Path
 
@@ -26,7 +27,7 @@ from vesiflow.grid import Grid
 from vesiflow.model.params import Params
 from vesiflow.runs.io import atomic_path
 
-__all__ = ["CheckpointMismatch", "fingerprint", "save", "load", "Checkpointer"]
+__all__ = ["CheckpointMismatch", "fingerprint", "save", "load", "announce_resume", "Checkpointer"]
 
 log = logging.getLogger(__name__)
 
@@ -96,6 +97,16 @@ def load(path: str | os.PathLike, fp: str | None = None):
         diagnostics = {k[6:]: z[k].copy() for k in z.files if k.startswith("diag__")}
         snapshots = {k[6:]: z[k].copy() for k in z.files if k.startswith("snap__")}
     return state, diagnostics, snapshots
+
+
+def announce_resume(path, state, t_end: float | None = None) -> str:
+    """Say on stderr and in the log (INFO) that a run goes on from the checkpoint ``path`` at
+    ``state``'s step and time, so that a resumed run never passes for a fresh one."""
+    message = (f"resuming from checkpoint {path}: step {state.step}, t = {state.t:.6g}"
+               + (f" of t_end = {t_end:.6g}" if t_end is not None else ""))
+    log.info(message)
+    print(f"vesiflow: {message}", file=sys.stderr, flush=True)
+    return message
 
 
 class Checkpointer:

@@ -348,7 +348,7 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
             state, d, sn = ckpt.load(checkpoint, fp)
             diag.restore(d)
             snaps.restore(sn)
-            log.info("resuming from %s at step %d, t = %.6g", checkpoint, state.step, state.t)
+            ckpt.announce_resume(checkpoint, state, params.t_end)
         saver = ckpt.Checkpointer(checkpoint, fp, params.checkpoint_every_steps, params.checkpoint_every_seconds,
                                   collect=lambda: (diag.export(), snaps.export()))
         watchers.append(saver)
