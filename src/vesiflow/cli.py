@@ -46,7 +46,28 @@ def _load_params(path: str | None, section: str | None) -> dict:
                 raise UsageError(f"section {name!r} of {path} must be a mapping")
             merged.update(data[name])
         data = merged
+    else:
+        _refuse_sectioned(path, data)
     return data
+
+
+def _refuse_sectioned(path: str, data: dict) -> None:
+    """A file of sections (the workflow's config/config.yaml) given without ``--section``: name
+    the sections that hold solver parameters instead of reporting them as unknown parameters."""
+    from dataclasses import fields
+
+    from vesiflow.model.params import Params
+
+    known = {f.name for f in fields(Params)}
+    sections = [k for k, v in data.items() if isinstance(v, dict) and k not in known]
+    if not sections:
+        return
+    solver = [k for k in sections if data[k] and set(data[k]) <= known]
+    hint = (f"pass --section {','.join(solver)} to take the solver parameters from its "
+            f"{' and '.join(repr(k) for k in solver)} section{'s' if len(solver) > 1 else ''}"
+            if solver else "pass --section with the sections that hold solver parameters")
+    raise UsageError(f"parameter file {path} is divided into sections ({', '.join(sections)}), like the "
+                     f"workflow's config/config.yaml; {hint}")
 
 
 def _cmd_init(args) -> None:
@@ -96,17 +117,18 @@ def _cmd_run(args) -> None:
                 pass
         params[key] = value
     Params.from_dict(params)  # validate before reading the input or writing anything
-    if not Path(args.input).exists():
-        raise UsageError(f"initial shape {args.input} does not exist")
     run_case(args.input, params, args.output, threads=args.threads)
 
 
 def _cmd_reduce(args) -> None:
     from vesiflow.analysis.sweep import write_case_summary, write_sweep
+    from vesiflow.runs.io import check_input_file
 
+    if args.what == "case" and len(args.inputs) != 1:
+        raise UsageError("reduce case takes exactly one run.nc")
+    for path in args.inputs:
+        check_input_file(path, "run" if args.what == "case" else "case summary")
     if args.what == "case":
-        if len(args.inputs) != 1:
-            raise UsageError("reduce case takes exactly one run.nc")
         write_case_summary(args.inputs[0], args.output)
     else:
         write_sweep(args.inputs, args.output)
@@ -114,7 +136,9 @@ def _cmd_reduce(args) -> None:
 
 def _cmd_plot(args) -> None:
     from vesiflow.analysis import plotting
+    from vesiflow.runs.io import check_input_file
 
+    check_input_file(args.input, "sweep")
     plotting.FIGURES[args.figure](args.input, args.output)
 
 

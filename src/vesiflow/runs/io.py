@@ -3,7 +3,9 @@
 Every dataset vesiflow writes carries ``long_name`` and ``units`` on each variable and
 coordinate, and global attributes ``vesiflow_version``, ``git_commit``, ``created`` and
 ``config`` (the full resolved parameters as JSON). Files are written to a temporary name in the
-same directory and renamed when complete, so a file at the final name is always whole.
+same directory and renamed when complete, so a file at the final name is always whole; the file
+gets the mode a plain ``open(path, "w")`` would give it (0666 less the umask), not the private
+0600 of the temporary file, so a group sharing a results directory can read it.
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ import xarray as xr
 
 from vesiflow.grid import Grid
 
-__all__ = ["atomic_path", "logged", "provenance", "write_netcdf", "grid_dataset", "level_set_variable", "grid_from_dataset"]
+__all__ = ["atomic_path", "logged", "provenance", "write_netcdf", "grid_dataset", "level_set_variable", "grid_from_dataset",
+           "InputFileError", "FILE_KINDS", "check_input_file"]
 
 
 def _git_commit() -> str:
@@ -79,16 +82,69 @@ def grid_from_dataset(ds: xr.Dataset) -> Grid:
     return Grid.from_attrs(ds.attrs)
 
 
+class InputFileError(ValueError):
+    """An input file that is missing, not netCDF, or not the kind of vesiflow file expected."""
+
+
+_GRID_ATTRS = ("grid_n", "grid_lower", "grid_upper")
+#: the kinds of vesiflow file a command reads: who writes them, the variables a reader needs
+#: (name -> its dimensions, or None for any) and the global attributes (what
+#: :func:`check_input_file` asks of a file of that kind)
+FILE_KINDS = {
+    "initial shape": ("`vesiflow init` or the workflow (results/cases/<case>/init.nc)",
+                      {"phi": ("x", "y", "z")}, _GRID_ATTRS),
+    "run": ("`vesiflow run` or the workflow (results/cases/<case>/run.nc)",
+            {"time": None, "phi": ("snapshot_time", "x", "y", "z"), "pressure": None}, _GRID_ATTRS),
+    "case summary": ("`vesiflow reduce case` or the workflow (results/cases/<case>/summary.nc)",
+                     {"time": None, "phi_final": None}, ("case", "family", "tau_target")),
+    "sweep": ("`vesiflow reduce sweep` or the workflow (results/sweep.nc)",
+              {"family": ("case",), "tau_final": ("case",), "phi_final": None}, ()),
+}
+
+
+def check_input_file(path: str | os.PathLike, kind: str) -> None:
+    """Raise :class:`InputFileError` naming ``path`` unless it is a netCDF file of ``kind`` (a key of
+    :data:`FILE_KINDS`): a missing file, a file that is not netCDF (xarray's backend error is
+    replaced by what was expected) and a netCDF lacking the variables (with their dimensions) or
+    the attributes of that kind."""
+    made_by, variables, attrs = FILE_KINDS[kind]
+    described = ", ".join(name + (f"({', '.join(dims)})" if dims else "") for name, dims in variables.items())
+    expected = (f"a vesiflow {kind} file written by {made_by}: netCDF with variable(s) {described}"
+                + (f" and attribute(s) {', '.join(attrs)}" if attrs else ""))
+    path = Path(path)
+    if not path.exists():
+        raise InputFileError(f"{kind} file {path} does not exist; expected {expected}")
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            missing = [repr(v) for v in variables if v not in ds.variables] + [repr(a) for a in attrs
+                                                                                 if a not in ds.attrs]
+            missing += [f"{v}({', '.join(dims)}) (it has {v}({', '.join(ds[v].dims)}))"
+                        for v, dims in variables.items() if dims and v in ds.variables and ds[v].dims != dims]
+    except (OSError, ValueError) as exc:  # netCDF4 raises OSError "NetCDF: Unknown file format"
+        raise InputFileError(f"{path} is not a netCDF file ({type(exc).__name__}: {exc}); expected {expected}") from exc
+    if missing:
+        raise InputFileError(f"{path} is a netCDF file but not a vesiflow {kind} file: it lacks "
+                             f"{', '.join(missing)}; expected {expected}")
+
+
 def level_set_variable(phi: np.ndarray, dtype=np.float64) -> xr.Variable:
     return xr.Variable(("x", "y", "z"), np.asarray(phi, dtype=dtype),
                        {"long_name": "level set function (signed distance at t = 0), negative inside the vesicle",
                         "units": "1"})
 
 
+def _umask() -> int:
+    """The process's file-creation mask (read by setting it and setting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike):
     """Yield a temporary path beside ``path``; when the block succeeds the file is synced to disk
-    and renamed to ``path``, otherwise it is removed and ``path`` is left as it was."""
+    and renamed to ``path``, otherwise it is removed and ``path`` is left as it was. The file
+    ends with mode 0666 & ~umask, as if created by ``open`` (``mkstemp`` makes it 0600)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -96,6 +152,7 @@ def atomic_path(path: str | os.PathLike):
     try:
         yield Path(tmp)
         with open(tmp, "rb") as fh:
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
