@@ -134,7 +134,15 @@ def level_set_variable(phi: np.ndarray, dtype=np.float64) -> xr.Variable:
 
 
 def _umask() -> int:
-    """The process's file-creation mask (read by setting it and setting it back)."""
+    """The process's file-creation mask: from /proc where Linux shows it, else by setting it and
+    setting it back (process-wide for an instant)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
