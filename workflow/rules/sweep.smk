@@ -6,6 +6,8 @@ rule reference_branches:
         "results/reference.nc",
     params:
         c0=config.get("model", {}).get("c0", 0.0),
+        taus=config.get("reference", {}).get("taus", []),
+        branches=config.get("reference", {}).get("branches", []),
     log:
         "results/logs/reference_branches.log",
     benchmark:

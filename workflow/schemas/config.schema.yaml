@@ -182,6 +182,27 @@ properties:
         description: stop when the thinnest part of the vesicle or the narrowest gap between two sheets is below this many cells (0 = never); a change of topology always stops
         type: number
         minimum: 0.0
+  reference:
+    description: the axisymmetric reference branches (results/reference.nc)
+    type: object
+    additionalProperties: false
+    properties:
+      taus:
+        description: reduced volumes of the branch table (default 0.50, 0.51, ..., 1.00); the sweep interpolates it with a quintic spline, so each case's final tau needs 6 of them in a row around it
+        type: array
+        minItems: 6
+        uniqueItems: true
+        items:
+          type: number
+          exclusiveMinimum: 0.0
+          maximum: 1.0
+      branches:
+        description: the branches to trace (default all three); the sweep compares oblates with the oblate branch and prolates and dumbbells with the prolate branch
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          enum: [prolate, oblate, stomatocyte]
 required: [grid]
 anyOf:
   - required: [sweep]

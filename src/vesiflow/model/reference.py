@@ -984,11 +984,12 @@ def _format_table(ds: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
-def write_table(path, c0: float = 0.0, taus: Sequence[float] = DEFAULT_TAUS) -> None:
+def write_table(path, c0: float = 0.0, taus: Sequence[float] = DEFAULT_TAUS,
+                branches: Sequence[str] = BRANCHES) -> None:
     """Tabulate the branches (:func:`tabulate_branches`) and write them atomically to ``path``."""
     from vesiflow.runs.io import provenance, write_netcdf
 
-    ds = tabulate_branches(taus, BRANCHES, c0)
+    ds = tabulate_branches(taus, branches, c0)
     ds.attrs.update({k: v for k, v in provenance({"c0": c0}).items() if k not in ds.attrs})
     write_netcdf(ds, path)
 
