@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -28,27 +26,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import rule_checks  # noqa: E402
 from rule_checks import CONFIG, MANIFEST, ROOT, UNIT  # noqa: E402
-
-
-def dag_jobs() -> list[dict]:
-    """Every job of the workflow on the unit config: rule, inputs, outputs (a forced dry run)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        out = subprocess.run(rule_checks.snakemake_command(Path(tmp), "--dry-run", "--forceall"),
-                             capture_output=True, text=True, timeout=600)
-    text = out.stdout + "\n" + out.stderr
-    if out.returncode != 0:
-        raise SystemExit(f"the dry run of the workflow on {CONFIG} failed:\n{text}")
-    jobs = []
-    for m in re.finditer(r"^(?:local)?rule (\w+):\n((?:    \S.*\n?)*)", text, re.M):
-        fields = dict(re.findall(r"^    (\w+): (.*)$", m.group(2), re.M))
-        split = lambda key: [f.strip() for f in fields.get(key, "").split(",") if f.strip()]  # noqa: E731
-        jobs.append({"rule": m.group(1), "inputs": split("input"), "outputs": split("output")})
-    counts = dict(re.findall(r"^(\w+)\s+(\d+)$", text.split("Job stats:", 1)[-1], re.M))
-    found = {r: sum(j["rule"] == r for j in jobs) for r in {j["rule"] for j in jobs}}
-    if not jobs or any(int(counts.get(r, -1)) != n for r, n in found.items()):
-        raise SystemExit(f"could not read the jobs from the dry run (Snakemake's format changed?): "
-                         f"job stats {counts}, parsed {found}")
-    return sorted(jobs, key=lambda j: (j["rule"], j["outputs"]))
 
 
 def rule_order(jobs: list[dict]) -> list[str]:
@@ -78,7 +55,7 @@ def downstream(rules: set[str], jobs: list[dict]) -> set[str]:
 
 
 def regenerate(requested: list[str]) -> None:
-    jobs = dag_jobs()
+    jobs = rule_checks.dag_jobs()
     order = rule_order(jobs)
     listed = rule_checks.list_rules()
     missing = sorted(set(listed) - set(order))

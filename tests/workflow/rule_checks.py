@@ -18,6 +18,7 @@ import shutil
 import struct
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +54,10 @@ RTOL = {
     # rounding enters each iterate (measured: see docs/incoming-rules.md).
     "reference_branches": 1e-8,
 }
+#: Variables whose value is rounding noise, compared with an absolute tolerance instead: the
+#: divergence left by the projection (1e-13 to 1.5e-12 in the fixtures at velocities near 50;
+#: one ulp more in phi0 moves it by 10 %); a projection that fails leaves O(|u| / h) ~ 1e3.
+ABSOLUTE = {"max_divergence": 1e-9}
 #: Figure records: the data handed to matplotlib come from the fixed inputs by arithmetic (and
 #: marching cubes), bitwise repeatable on one machine.
 FIGURE_RTOL = 1e-9
@@ -101,6 +106,27 @@ def list_rules() -> list[str]:
     return [line.strip() for line in out.stdout.splitlines() if re.fullmatch(r"\w+", line.strip())]
 
 
+def dag_jobs() -> list[dict]:
+    """Every job of the workflow on the unit config: rule, inputs, outputs (a forced dry run)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run(snakemake_command(Path(tmp), "--dry-run", "--forceall"),
+                             capture_output=True, text=True, timeout=600)
+    text = out.stdout + "\n" + out.stderr
+    if out.returncode != 0:
+        raise RuntimeError(f"the dry run of the workflow on {CONFIG} failed:\n{text}")
+    jobs = []
+    for m in re.finditer(r"^(?:local)?rule (\w+):\n((?:    \S.*\n?)*)", text, re.M):
+        fields = dict(re.findall(r"^    (\w+): (.*)$", m.group(2), re.M))
+        split = lambda key: [f.strip() for f in fields.get(key, "").split(",") if f.strip()]  # noqa: E731
+        jobs.append({"rule": m.group(1), "inputs": split("input"), "outputs": split("output")})
+    counts = dict(re.findall(r"^(\w+)\s+(\d+)$", text.split("Job stats:", 1)[-1], re.M))
+    found = {r: sum(j["rule"] == r for j in jobs) for r in {j["rule"] for j in jobs}}
+    if not jobs or any(int(counts.get(r, -1)) != n for r, n in found.items()):
+        raise RuntimeError(f"could not read the jobs from the dry run (Snakemake's format changed?): "
+                           f"job stats {counts}, parsed {found}")
+    return sorted(jobs, key=lambda j: (j["rule"], j["outputs"]))
+
+
 def load_manifest() -> dict:
     return json.loads(MANIFEST.read_text()) if MANIFEST.exists() else {}
 
@@ -120,7 +146,7 @@ def compare_netcdf(actual: Path, expected: Path, rtol: float) -> list[str]:
             problems.append(f"dimensions {dict(a.sizes)} != expected {dict(e.sizes)}")
         for name in sorted(set(a.variables) & set(e.variables)):
             problems += [f"{name}: {p}" for p in _compare_variable(a[name].variable, e[name].variable, rtol,
-                                                                   name in VOLATILE_VARIABLES)]
+                                                                   name in VOLATILE_VARIABLES, ABSOLUTE.get(name))]
         attrs_a = {k: v for k, v in a.attrs.items() if k not in VOLATILE_ATTRS}
         attrs_e = {k: v for k, v in e.attrs.items() if k not in VOLATILE_ATTRS}
         for key in sorted(set(attrs_a) | set(attrs_e)):
@@ -141,7 +167,8 @@ def _same_attr(x, y) -> bool:
     return x == y
 
 
-def _compare_variable(a: xr.Variable, e: xr.Variable, rtol: float, volatile: bool) -> list[str]:
+def _compare_variable(a: xr.Variable, e: xr.Variable, rtol: float, volatile: bool,
+                      atol: float | None = None) -> list[str]:
     if a.dims != e.dims or a.shape != e.shape:
         return [f"dims {a.dims}{a.shape} != expected {e.dims}{e.shape}"]
     problems = []
@@ -160,6 +187,11 @@ def _compare_variable(a: xr.Variable, e: xr.Variable, rtol: float, volatile: boo
     fin_a, fin_e = np.isfinite(va), np.isfinite(ve)
     if not (np.array_equal(fin_a, fin_e) and np.array_equal(va[~fin_e], ve[~fin_e], equal_nan=True)):
         problems.append(f"NaN or infinite at other entries: {int((fin_a != fin_e).sum())} of {ve.size}")
+        return problems
+    if atol is not None:
+        err = float(np.abs(va[fin_e].astype(np.float64) - ve[fin_e]).max(initial=0.0))
+        if err > atol:
+            problems.append(f"values differ by up to {err:.3g} > atol {atol:g}")
         return problems
     needed = relative_difference(va, ve)
     if needed > rtol:

@@ -49,12 +49,21 @@ def test_rule(rule, rule_runs):
     assert not problems, f"rule {rule} wrote other outputs than its fixtures ({hint}):\n  " + "\n  ".join(problems)
 
 
-def test_every_rule_has_a_unit_test():
-    rules = rule_checks.list_rules()
+def test_every_rule_and_job_has_fixtures():
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        rules, jobs = pool.submit(rule_checks.list_rules), pool.submit(rule_checks.dag_jobs)
+        rules, jobs = rules.result(), jobs.result()
     missing = sorted(set(rules) - set(MANIFEST))
-    stale = sorted(set(MANIFEST) - set(rules))
     assert not missing, (f"rules without a unit test: {missing}; create their fixtures with "
                          f"{REGENERATE} {' '.join(missing)}")
+    stale = sorted(set(MANIFEST) - set(rules))
     assert not stale, f"fixtures of rules the workflow no longer has: {stale}; rebuild them with {REGENERATE}"
     for rule in set(rules) - set(TESTED):
         assert MANIFEST[rule].get("untested"), rule
+    # a new job of a tested rule (a figure added to the figure rule) or other inputs of a job
+    key = lambda j: (tuple(j["inputs"]), tuple(j["outputs"]))  # noqa: E731
+    changed = sorted({j["rule"] for j in jobs if j["outputs"]}
+                     - {r for r in TESTED if sorted(map(key, MANIFEST[r]["jobs"])) ==
+                        sorted(key(j) for j in jobs if j["rule"] == r)})
+    assert not changed, (f"the jobs of rules {changed} are not those of their fixtures (new outputs or other "
+                         f"inputs); regenerate them: {REGENERATE} {' '.join(changed)}")
