@@ -1,19 +1,27 @@
-"""Cost of one full step (stepping.Stepper.step) and its breakdown, at N = 32, 64, 128.
+"""Cost of one step of the default sweep's model (stepping.Stepper.step), its breakdown and the FFT floor.
 
-Shape: the paper's ellipsoid (a = b = 0.35, c = 0.1, τ ≈ 0.6) scaled to the box, the paper's
-parameters, dt from the stability limits. After ``--warm`` warm-up steps (numba compilation,
-FFTW plans), ``--steps`` steps are timed one by one; the breakdown is the median over those
-steps of the time in *forces* (band box + geometry + bending and elastic forces + scatter),
-*fluid* (FluidSolver.step), *transport* (WENO5 of φ and r0) and *filter* (the low-pass filter
-of φ and r0, ``--filter-order``, 0 by default as in ``Params``). ``--full`` also times the
-forces on the whole grid (box=False) for comparison. Threads: FFTW and numba use all cores
-unless ``--threads``. ``--scheme stabilised`` times the stabilised step (README "Time
-stepping"), ``--kappa`` adds the global area constraint (with the stabilised scheme it is
-implicit: one more fluid solve per step, counted in *fluid*). ``--numpy-forces`` evaluates the
-forces by the numpy reference path instead of the Numba kernels (``forces._KERNELS``), for a
-before/after comparison under the same machine load.
+The model is the default sweep's: the ``model`` section of ``config/config.yaml`` (``--config``)
+read into ``Params`` (scheme, area constraint, parameters); ``--scheme``, ``--kappa`` and
+``--dt-gain`` override it. Shape: the paper's ellipsoid (a = b = 0.35, c = 0.1, τ ≈ 0.6) scaled to
+the box; dt from the stability limits at every step (``Stepper.stable_dt``, as a run takes it). Threads: ``--threads`` (default 1, as the sweep runs one
+case per core) for FFTW and every Numba kernel.
 
-The last line is machine-readable: ``N=64 step_ms=<median>``.
+After ``--warm`` warm-up steps (numba compilation, FFTW plans), ``--steps`` steps are timed one
+by one, each followed by one timing of the *floor*: the 8 real-to-real 3-D transforms that one
+projection step needs (three Helmholtz solves of two DSTs, one Poisson solve of two DCTs), run
+on a separate solver's FFTW plans, so that floor and step share the machine's load. The table
+gives per N the medians over those steps of the time in *forces* (band box + geometry + bending
+and elastic forces + scatter), *fluid* (FluidSolver.step and the implicit constraint's
+rank-one correction), *transport* (WENO5 of φ and r0, one pass on the transport box),
+*filter* (``filter_order``, 0 by default) and the amortised costs of what is not done every
+step: *constraint* (the fluid solves of the implicit constraint's response, total time / steps;
+``solves`` of them in the timed steps) and *diagnostics* (one ``diagnostics.measure`` per
+``run.diagnostics_every`` steps, its median time / that interval). ``step`` is the median of the
+step without the constraint's solves plus their amortised cost; ``ratio`` = step / floor.
+``--full`` also times the whole-grid evaluation (box=False) for comparison; ``--numpy-forces``
+the numpy force path.
+
+The last line is machine-readable: ``N=64 step_ms=<step>``.
 """
 
 from __future__ import annotations
@@ -22,41 +30,78 @@ import argparse
 import os
 import statistics
 import time
+from pathlib import Path
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 
 from vesiflow.grid import Grid  # noqa: E402
-from vesiflow.model import shapes
+from vesiflow.model import shapes  # noqa: E402
 from vesiflow.model.params import Params  # noqa: E402
 from vesiflow.model.stepping import Stepper  # noqa: E402
-from vesiflow.numerics import forces  # noqa: E402
+from vesiflow.numerics import fluid, forces  # noqa: E402
+from vesiflow.runs import diagnostics  # noqa: E402
+
+CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
-def bench(n: int, steps: int, warm: int, box: bool = True, threads: int | None = None,
-          scheme: str = "explicit", kappa: float = 0.0, filter_order: int = 0) -> dict:
+def sweep_config(path=CONFIG) -> tuple[dict, int]:
+    """The ``model`` section of the workflow config and its ``run.diagnostics_every``."""
+    cfg = yaml.safe_load(Path(path).read_text())
+    every = cfg.get("run", {}).get("diagnostics_every", Params().diagnostics_every)
+    return dict(cfg.get("model", {})), int(every)
+
+
+def floor_ms(solver: fluid.FluidSolver) -> float:
+    """One execution of the 8 transforms of a walled projection step (ms)."""
+    t0 = time.perf_counter()
+    for plan in solver.plans.values():
+        plan.execute()
+    return 1e3 * (time.perf_counter() - t0)
+
+
+def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: int, box: bool = True,
+          diag: bool = True) -> dict:
     grid = Grid(n)
     phi = shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
-    params = Params(time_stepping=scheme, area_constraint=kappa, filter_order=filter_order)
     timings: dict = {}
     st = Stepper(grid, params, threads=threads, box=box, timings=timings)
+    ref = fluid.FluidSolver(grid, params.Re, threads=threads)
     s = st.initial_state(phi)
-    dt = st.stable_dt(s)
     for _ in range(warm):
-        s = st.step(s, dt)
-    total, parts = [], {"forces": [], "fluid": [], "transport": [], "filter": []}
-    for _ in range(steps):
+        s = st.step(s, st.stable_dt(s))
+        floor_ms(ref)
+    solves0 = st.response_solves
+    total, floor, parts = [], [], {"forces": [], "fluid": [], "transport": [], "filter": [], "constraint": []}
+    diag_ms = []
+    for k in range(steps):
         timings.clear()
         t0 = time.perf_counter()
+        dt = st.stable_dt(s)
         s = st.step(s, dt)
-        total.append(time.perf_counter() - t0)
-        for k in parts:
-            parts[k].append(timings.get(k, 0.0))
-    ms = lambda v: 1e3 * statistics.median(v)  # noqa: E731
+        total.append(1e3 * (time.perf_counter() - t0))
+        for key in parts:
+            parts[key].append(1e3 * timings.get(key, 0.0))
+        floor.append(floor_ms(ref))
+        if diag and k % max(1, steps // 5) == 0:
+            t0 = time.perf_counter()
+            diagnostics.measure(st, s, dt)
+            diag_ms.append(1e3 * (time.perf_counter() - t0))
+    med = statistics.median
+    constraint = sum(parts["constraint"]) / steps
+    step = med([a - b for a, b in zip(total, parts["constraint"])]) + constraint
     geo = st.last_geometry
-    return {"N": n, "step": ms(total), "min": 1e3 * min(total), **{k: ms(v) for k, v in parts.items()},
-            "box": geo.box_shape, "box_fraction": float(np.prod(geo.box_shape)) / grid.size}
+    return {"N": n, "step": step, "min": min(total), "floor": med(floor),
+            **{key: med(v) for key, v in parts.items() if key != "constraint"},
+            "fluid": med([a - b for a, b in zip(parts["fluid"], parts["constraint"])]),
+            "constraint": constraint, "solves": st.response_solves - solves0,
+            "diag_record": med(diag_ms) if diag_ms else float("nan"),
+            "diagnostics": med(diag_ms) / every if diag_ms else float("nan"),
+            "box": geo.box_shape, "box_fraction": float(np.prod(geo.box_shape)) / grid.size, "dt": st.last_dt,
+            "rejections": st.rejections}
 
 
 def main(argv=None):
@@ -64,28 +109,43 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
     ap.add_argument("--steps", type=int, default=15)
     ap.add_argument("--warm", type=int, default=3)
-    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--threads", type=int, default=1, help="FFTW and Numba threads (default 1)")
+    ap.add_argument("--config", default=str(CONFIG), help="workflow config whose model section is timed")
     ap.add_argument("--full", action="store_true", help="also time the full-grid force evaluation")
-    ap.add_argument("--scheme", choices=("explicit", "stabilised"), default="explicit")
-    ap.add_argument("--kappa", type=float, default=0.0, help="global area constraint stiffness (0: off)")
-    ap.add_argument("--filter-order", type=int, default=0, help="Params.filter_order (0: off, the default)")
+    ap.add_argument("--scheme", choices=("explicit", "stabilised"), default=None, help="override time_stepping")
+    ap.add_argument("--kappa", type=float, default=None, help="override area_constraint (0: off)")
+    ap.add_argument("--dt-gain", type=float, default=None, help="override dt_gain")
+    ap.add_argument("--filter-order", type=int, default=None, help="override filter_order")
+    ap.add_argument("--no-diagnostics", action="store_true", help="do not time diagnostics.measure")
     ap.add_argument("--numpy-forces", action="store_true", help="forces by the numpy path, not the Numba kernels")
     args = ap.parse_args(argv)
     forces._KERNELS = not args.numpy_forces
-    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; {args.scheme} step, "
-          f"area constraint {args.kappa:g}, filter order {args.filter_order}; forces by {'numpy' if args.numpy_forces else 'numba kernels'}")
-    print(f"{'N':>4s} {'forces':>8s} {'step ms':>8s} {'(min)':>7s} {'forces':>7s} {'fluid':>7s} {'transp':>7s} {'filter':>7s}  box")
+    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    model, every = sweep_config(args.config)
+    for key, value in (("time_stepping", args.scheme), ("area_constraint", args.kappa),
+                       ("dt_gain", args.dt_gain), ("filter_order", args.filter_order)):
+        if value is not None:
+            model[key] = value
+    params = Params.from_dict(model)
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; threads {args.threads}; "
+          f"model {model} (from {args.config}); diagnostics every {every} steps; "
+          f"forces by {'numpy' if args.numpy_forces else 'numba kernels'}")
+    print(f"{'N':>4s} {'forces':>6s} {'floor':>7s} {'step':>7s} {'ratio':>5s} {'(min)':>7s} {'forces':>7s} "
+          f"{'fluid':>7s} {'transp':>7s} {'filter':>6s} {'constr':>6s} {'solves':>6s} {'diag':>6s} "
+          f"{'/record':>7s}  box")
     rows = {}
     for n in args.sizes:
         for box in ((True, False) if args.full else (True,)):
             steps = args.steps if n < 128 else max(5, args.steps // 3)
-            r = bench(n, steps, args.warm, box=box, threads=args.threads, scheme=args.scheme, kappa=args.kappa,
-                      filter_order=args.filter_order)
+            r = bench(n, params, steps, args.warm, args.threads, every, box=box, diag=not args.no_diagnostics)
             if box:
                 rows[n] = r
-            print(f"{n:4d} {'box' if box else 'full':>8s} {r['step']:8.1f} {r['min']:7.1f} {r['forces']:7.1f} "
-                  f"{r['fluid']:7.1f} {r['transport']:7.1f} {r['filter']:7.1f}  {r['box']} ({100 * r['box_fraction']:.0f} % of the grid)",
-                  flush=True)
+            print(f"{n:4d} {'box' if box else 'full':>6s} {r['floor']:7.1f} {r['step']:7.1f} "
+                  f"{r['step'] / r['floor']:5.2f} {r['min']:7.1f} {r['forces']:7.1f} {r['fluid']:7.1f} "
+                  f"{r['transport']:7.1f} {r['filter']:6.1f} {r['constraint']:6.1f} {r['solves']:3d}/{steps:<2d} "
+                  f"{r['diagnostics']:6.1f} {r['diag_record']:7.1f}  {r['box']} "
+                  f"({100 * r['box_fraction']:.0f} % of the grid), last dt {r['dt']:.3g}, "
+                  f"{r['rejections']} CFL retries", flush=True)
     n = 64 if 64 in rows else max(rows)
     print(f"N={n} step_ms={rows[n]['step']:.1f}")
 

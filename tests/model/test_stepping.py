@@ -115,18 +115,18 @@ def test_membrane_force_has_no_resultant_unless_kept():
 
 
 def test_weno_weights_reach_the_transport(monkeypatch):
-    """``Params.weno_weights`` is passed to both transports (φ and r0); the two rules give
-    different, finite steps."""
+    """``Params.weno_weights`` is passed to the transport of both fields (φ and r0, one pass on
+    the transport box); the two rules give different, finite steps."""
     grid = Grid(16)
     phi = shapes.prolate(grid, 0.9, R0=0.2)
     seen = []
-    advect = stepping.transport.advect
+    advect_box = stepping.transport.advect_box
 
-    def spy(*args, **kwargs):
-        seen.append(kwargs.get("weights"))
-        return advect(*args, **kwargs)
+    def spy(fields, *args, **kwargs):
+        seen.append((len(fields), kwargs.get("weights")))
+        return advect_box(fields, *args, **kwargs)
 
-    monkeypatch.setattr(stepping.transport, "advect", spy)
+    monkeypatch.setattr(stepping.transport, "advect_box", spy)
     out = {}
     for w in ("js", "z"):
         st = stepping.Stepper(grid, Params(weno_weights=w, time_stepping="stabilised"))
@@ -134,7 +134,7 @@ def test_weno_weights_reach_the_transport(monkeypatch):
         s1 = st.step(st.step(s0, st.stable_dt(s0)), st.stable_dt(s0))
         out[w] = s1.phi
         assert np.all(np.isfinite(s1.phi))
-    assert seen == ["js"] * 4 + ["z"] * 4
+    assert seen == [(2, "js")] * 2 + [(2, "z")] * 2
     assert np.abs(out["js"] - out["z"]).max() > 0
     with pytest.raises(ValueError, match="weno_weights"):
         Params(weno_weights="jiang")

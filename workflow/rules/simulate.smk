@@ -1,9 +1,31 @@
 # Relaxation runs: one solver run per case, then a per-case summary.
 
 
+# Compile (and cache) the Numba kernels once before the cases fan out: on a fresh machine the
+# first jobs would otherwise compile them all at once. A temp flag, so that each invocation that
+# has cases to run warms up first (a second or two once the cache holds the kernels); ancient()
+# keeps its new time stamp from making finished cases look out of date.
+rule compile_kernels:
+    output:
+        temp("results/logs/compile_kernels.done"),
+    params:
+        model=model_params,
+    log:
+        "results/logs/compile_kernels.log",
+    conda:
+        "../envs/vesiflow.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    script:
+        "../scripts/compile_kernels.py"
+
+
 rule simulate:
     input:
         "results/cases/{case}/init.nc",
+        kernels=ancient("results/logs/compile_kernels.done"),
     output:
         "results/cases/{case}/run.nc",
     params:

@@ -127,6 +127,12 @@ properties:
       area_gradient:
         description: direction of the area-constraint force; shape = H delta n (default), variational = the exact gradient of the discrete area it holds (vesiflow.numerics.forces.area_gradient)
         enum: [shape, variational]
+      # speed (issue 19)
+      constraint_response_tol:
+        description: stabilised stepping with an area constraint - the fluid response to the area gradient is reused while the gradient and dt change by at most this relative amount (0 - solved every step)
+        type: number
+        minimum: 0.0
+        exclusiveMaximum: 1.0
   run:
     description: time stepping and output of each run
     type: object

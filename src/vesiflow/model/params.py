@@ -53,6 +53,8 @@ _RANGES = {
     "stabiliser_stretching": (0.0, None, True, False),
     "dt_gain": (1.0, None, True, False),
     "pinch_cells": (0.0, None, True, False),
+    # speed (issue 19): reuse of the implicit constraint's fluid response
+    "constraint_response_tol": (0.0, 1.0, True, False),
 }
 
 
@@ -120,6 +122,12 @@ class Params:
     marching-cubes area drifts 4× more (−1.36 % against −0.33 % at t = 1.6, τ 0.6585 against
     0.6479 from 0.6436): the discrete area it holds exactly is aliased on the grid. In the
     default sweep (32³) it leaves no case resolved (marching-cubes area drift 1.7–6.1 %).
+
+    ``constraint_response_tol``: the implicit area constraint of the stabilised step needs the
+    fluid's response w to the area gradient g (one more fluid solve); it is reused from the step
+    where it was solved while g and dt have changed since by at most this relative amount
+    (``‖g − g_ref‖/‖g_ref‖`` and ``|dt/dt_ref − 1|``), and solved afresh otherwise; 0 solves it
+    every step (:meth:`vesiflow.model.stepping.Stepper._constraint_response`).
     """
 
     Re: float = 0.01
@@ -155,6 +163,8 @@ class Params:
     pinch_cells: float = 1.0
     net_force: str = "removed"
     area_gradient: str = "shape"
+    # --- speed (issue 19): reuse of the implicit area constraint's fluid response ---
+    constraint_response_tol: float = 0.02
 
     def __post_init__(self):
         for f in fields(self):

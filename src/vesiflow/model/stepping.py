@@ -162,6 +162,10 @@ BOX_MARGIN = 4
 #: scattered back. BOX_MARGIN − EDGE_CELLS = 1 cell around the band is scattered, the support of
 #: the variational elastic force (Dᵀ spreads the band by one cell).
 EDGE_CELLS = 3
+#: Cells by which the box on which φ and r0 are transported (:attr:`BandGeometry.transport_slices`)
+#: exceeds the band box: the band moves by less than a cell per step (CFL), so the next
+#: step's band box, BOX_MARGIN cells around the band, lies inside it.
+TRANSPORT_MARGIN = 2
 #: At most this many CFL retries of one adaptive step (each divides dt by ≥ 1/dt_safety).
 MAX_REJECTIONS = 8
 
@@ -276,7 +280,9 @@ class BandGeometry:
     (tests/model/test_stepping.py checks it). ``box=False`` evaluates on the full grid.
 
     Attributes: ``geometry`` (the MembraneGeometry on the box), ``grid`` (the full grid),
-    ``slices`` (the box in the full grid), ``r0`` (the box's reference stretch or None).
+    ``slices`` (the box in the full grid), ``r0`` (the box's reference stretch or None),
+    ``transport_slices`` (the box grown by :data:`TRANSPORT_MARGIN`, explicit bounds: where the
+    step transports φ and r0).
     """
 
     def __init__(self, phi: np.ndarray, grid: Grid, params: Params, r0=None, box: bool = True):
@@ -307,7 +313,23 @@ class BandGeometry:
             sub_near = np.ascontiguousarray(near[self.slices])
         self.geometry = forces.MembraneGeometry(sub_phi, self.box_grid, eps=eps, delta=params.delta_form,
                                                 near=sub_near)
+        self._exact = (self.slices if self.slices == (slice(None),) * 3 else
+                       tuple(slice(s.start + i.start, s.start + i.stop) for s, i in zip(self.slices, self.inner)))
+        full = tuple(slice(0, n) for n in grid.shape)
+        self.transport_slices = full if self.slices == (slice(None),) * 3 else tuple(
+            slice(max(s.start - TRANSPORT_MARGIN, 0), min(s.stop + TRANSPORT_MARGIN, n))
+            for s, n in zip(self.slices, grid.shape))
+        exact = full if self._exact == (slice(None),) * 3 else self._exact
+        #: :attr:`exact_slices` relative to :attr:`transport_slices`
+        self.exact_in_transport = tuple(slice(e.start - t.start, e.stop - t.start)
+                                        for e, t in zip(exact, self.transport_slices))
         self._area_gradient = None
+
+    @property
+    def exact_slices(self) -> tuple:
+        """The full-grid slices of the part of the box that :meth:`scatter` writes back
+        (``box_field[..., *inner]`` lands there)."""
+        return self._exact
 
     @property
     def box_shape(self) -> tuple:
@@ -365,8 +387,7 @@ class BandGeometry:
         if self.slices == (slice(None),) * 3:
             out[...] = box_field
             return out
-        full_inner = tuple(slice(s.start + i.start, s.start + i.stop) for s, i in zip(self.slices, self.inner))
-        out[(Ellipsis,) + full_inner] = box_field[(Ellipsis,) + self.inner]
+        out[(Ellipsis,) + self._exact] = box_field[(Ellipsis,) + self.inner]
         return out
 
     def energies(self) -> dict:
@@ -414,7 +435,8 @@ class Stepper:
     Holds the :class:`~vesiflow.numerics.fluid.FluidSolver` (FFTW plans made once here). ``box``:
     evaluate the membrane forces on the band box (default, see :class:`BandGeometry`).
     ``timings``: a dict to which :meth:`step` adds the seconds spent in ``"forces"`` (geometry
-    + forces), ``"fluid"``, ``"transport"`` (φ and r0) and ``"filter"`` (the low-pass filter of
+    + forces), ``"fluid"`` (of which ``"constraint"``: the solves of the implicit constraint's
+    response), ``"transport"`` (φ and r0) and ``"filter"`` (the low-pass filter of
     φ and r0, :mod:`vesiflow.numerics.filtering`, when ``params.filter_order`` > 0).
     """
 
@@ -433,6 +455,11 @@ class Stepper:
         self.last_dt: float | None = None
         #: steps shortened by the CFL rejection rule (stabilised, adaptive dt)
         self.rejections = 0
+        #: fluid solves for the implicit constraint's response (:meth:`_constraint_response`)
+        self.response_solves = 0
+        self._response: dict | None = None
+        #: the last multiplier x of the implicit constraint (the guess of the next step)
+        self._multiplier = 0.0
         self._cache: tuple | None = None
         #: the low-pass filter of φ and r0 after each transport step (None: filter_order 0)
         self.lowpass = (filtering.LowPass(grid.shape, params.filter_order, periodic=self.periodic)
@@ -489,30 +516,88 @@ class Stepper:
         return t1
 
     def _fluid_step(self, state, geo, force, dt):
-        """``(uⁿ⁺¹, pⁿ⁺¹)`` of the fluid step; stabilised with an area constraint, the constraint
-        is taken implicitly (see the module docstring): a rank-one correction along the
-        response ``w`` to the area gradient ``g`` (:meth:`BandGeometry.area_gradient`)."""
-        u, p = self.fluid.step(state.u, force, dt, p=state.p)
-        kappa = self.params.area_constraint
-        if self.params.time_stepping != "stabilised" or kappa <= 0:
-            return u, p
-        g = geo.scatter(geo.area_gradient())
-        w, pw = self.fluid.step(self.fluid.zeros_velocity(), g, dt, p=np.zeros(self.grid.shape))
-        self.fluid.pressure = p
-        gf = fluid.centers_to_faces(g, self.params.boundary)
-        g_u = sum(float(np.vdot(a, b)) for a, b in zip(gf, u))
-        g_w = sum(float(np.vdot(a, b)) for a, b in zip(gf, w))
-        c = kappa * dt * self.grid.cell_volume / self.reference_area
-        x = c * g_u / (1.0 + c * g_w)          # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
-        u = tuple(a - x * b for a, b in zip(u, w))
-        p = p - x * pw
-        self.fluid.pressure = p
-        return u, p
+        """``(uⁿ⁺¹, pⁿ⁺¹, vⁿ⁺¹)`` of the fluid step, v the cell-centre velocity
+        (:func:`~vesiflow.numerics.fluid.faces_to_centers`); stabilised with an area constraint,
+        the constraint is taken implicitly (see the module docstring): a rank-one correction
+        along the response ``w`` to the area gradient ``g`` (:meth:`BandGeometry.area_gradient`).
 
-    def _cfl_rejection(self, state, geo, force, dt, u, p):
+        One fluid solve: the step is linear in the force, so the step with the force
+        ``f − x̃ g`` is ``u₁ = u₀ − x̃ w`` for a guess x̃ of the multiplier x (the last step's);
+        the rest, ``−(x − x̃) w``, is added with the response at hand
+        (:meth:`_constraint_response`, solved afresh only when g or dt have moved beyond
+        ``params.constraint_response_tol``). With ``a = c ⟨g, w⟩`` the multiplier is
+        ``x = (c ⟨g, u₁⟩ + x̃ a) / (1 + a)``, so ``x = c ⟨g, uⁿ⁺¹⟩`` holds exactly whichever
+        response is used, and a stale response errs only by ``(x − x̃)(w − w̃)`` (second order
+        in the two small changes; exact when the response was solved this step).
+        ``⟨g, u⟩`` on the faces (g averaged to them, :func:`~vesiflow.numerics.fluid.centers_to_faces`)
+        equals ``Σ g · faces_to_centers(u)`` over the cells (the adjoint of the face average),
+        taken on the band box where g lives."""
+        kappa = self.params.area_constraint
+        tbox = self._transport_box(geo)
+        if self.params.time_stepping != "stabilised" or kappa <= 0:
+            u, p = self.fluid.step(state.u, force, dt, p=state.p)
+            return u, p, fluid.faces_to_centers(u, box=tbox)
+        g = geo.area_gradient()[(Ellipsis,) + geo.inner]
+        cells = (Ellipsis,) + geo.exact_slices
+        local = (Ellipsis,) + (geo.exact_in_transport if tbox is not None else geo.exact_slices)
+        guess = self._multiplier
+        if guess != 0.0:
+            saved = force[cells].copy()
+            force[cells] -= guess * g
+            u, p = self.fluid.step(state.u, force, dt, p=state.p)
+            force[cells] = saved
+        else:
+            u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        v = fluid.faces_to_centers(u, box=tbox)
+        w, pw = self._constraint_response(geo, g, dt)
+        vw = fluid.faces_to_centers(w, box=tbox)
+        c = kappa * dt * self.grid.cell_volume / self.reference_area
+        g_u = c * float(np.vdot(g, v[local]))
+        a = c * float(np.vdot(g, vw[local]))
+        x = (g_u + guess * a) / (1.0 + a)         # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
+        y = x - guess
+        for ua, wa in zip(u, w):
+            ua -= y * wa
+        v -= y * vw
+        p -= y * pw
+        self.fluid.pressure = p
+        self._multiplier = x
+        return u, p, v
+
+    def _constraint_response(self, geo, g, dt):
+        """``(w, p_w)``: the fluid step from rest with the force g (the exact part of the box's
+        area gradient) and no pressure, and its pressure.
+
+        Solved afresh (one more fluid solve) unless the last solved response is within
+        ``params.constraint_response_tol``: ``‖g − g_ref‖ ≤ tol ‖g_ref‖`` (full-grid 2-norms,
+        evaluated on the box: g vanishes outside it) and ``|dt/dt_ref − 1| ≤ tol``. The
+        response changes by about as much (w is linear in g; each term of the Helmholtz symbol
+        is constant in dt, ∝ dt or ∝ 1/dt), and it enters the step only through the small
+        remainder ``(x − x̃) w`` (:meth:`_fluid_step`). :attr:`response_solves` counts the solves."""
+        tol = self.params.constraint_response_tol
+        ref = self._response
+        cells = (Ellipsis,) + geo.exact_slices
+        if ref is not None and abs(dt / ref["dt"] - 1.0) <= tol:
+            g_ref = ref["g"]
+            inside = g_ref[cells]
+            diff2 = float(np.sum((g - inside) ** 2)) + ref["norm2"] - float(np.vdot(inside, inside))
+            if diff2 <= tol * tol * ref["norm2"]:
+                return ref["w"], ref["p"]
+        t0 = _time.perf_counter()
+        g_full = np.zeros((3,) + self.grid.shape)
+        g_full[cells] = g
+        pressure = self.fluid.pressure
+        w, pw = self.fluid.step(self.fluid.zeros_velocity(), g_full, dt, p=np.zeros(self.grid.shape))
+        self.fluid.pressure = pressure
+        self._response = {"dt": dt, "g": g_full, "norm2": float(np.vdot(g, g)), "w": w, "p": pw}
+        self.response_solves += 1
+        self._lap("constraint", t0)
+        return w, pw
+
+    def _cfl_rejection(self, state, geo, force, dt, u, p, v):
         """Redo the fluid step with a smaller dt while ``dt · max|uⁿ⁺¹| > cfl · Δx`` (the
         velocity that transports φ, not the old one that chose dt); the forces depend on φⁿ
-        only, so a retry costs one fluid step. Returns the accepted ``(dt, u, p)``."""
+        only, so a retry costs one fluid step. Returns the accepted ``(dt, u, p, v)``."""
         h = self.grid.dx
         for _ in range(MAX_REJECTIONS):
             speed = float(max(np.abs(c).max() for c in u))
@@ -520,8 +605,32 @@ class Stepper:
                 break
             dt = self.params.dt_safety * self.params.cfl * h / speed
             self.rejections += 1
-            u, p = self._fluid_step(state, geo, force, dt)
-        return dt, u, p
+            u, p, v = self._fluid_step(state, geo, force, dt)
+        return dt, u, p, v
+
+    def _transport_box(self, geo):
+        """The slices on which φ and r0 are transported (:attr:`BandGeometry.transport_slices`),
+        or None for the whole grid: with ``box=False``, periodic walls or the SSP-RK3 scheme
+        (whose stages would need the box grown by 3 cells per stage)."""
+        if not self.box or self.periodic or self.params.transport_scheme != "euler":
+            return None
+        return geo.transport_slices
+
+    def _transport(self, state, geo, v, dt):
+        """``(φⁿ⁺¹, r0ⁿ⁺¹)`` (r0 None without a reference stretch) by WENO5 with the cell-centre
+        velocity ``v`` (on :meth:`_transport_box`, or the whole grid). On the box both fields go
+        through one pass (:func:`vesiflow.numerics.transport.advect_box`, the full-grid step
+        there to round-off) and keep their values outside it: the far field stays the level
+        set it was (same sign, the membrane never leaves the box), only not advected."""
+        scheme, weights = self.params.transport_scheme, self.params.weno_weights
+        fields = [state.phi] if state.r0 is None else [state.phi, state.r0]
+        tbox = self._transport_box(geo)
+        if tbox is not None:
+            new = transport.advect_box(fields, v, self.grid, dt, tbox, weights=weights)
+        else:
+            new = [transport.advect(f, v, self.grid, dt, scheme, periodic=self.periodic, weights=weights)
+                   for f in fields]
+        return new[0], (new[1] if len(new) > 1 else None)
 
     def step(self, state: State, dt: float, adaptive: bool | None = None) -> State:
         """One step of size at most ``dt``; returns the new state (the old arrays are not
@@ -533,19 +642,14 @@ class Stepper:
         force = geo.scatter(geo.box_force(self.reference_area))
         self.last_geometry, self.last_force = geo, force
         t0 = self._lap("forces", t0)
-        u, p = self._fluid_step(state, geo, force, dt)
+        u, p, v = self._fluid_step(state, geo, force, dt)
         if adaptive is None:
             adaptive = self.params.time_stepping == "stabilised" and self.params.dt is None
         if adaptive:
-            dt, u, p = self._cfl_rejection(state, geo, force, dt, u, p)
+            dt, u, p, v = self._cfl_rejection(state, geo, force, dt, u, p, v)
         self.last_dt = dt
         t0 = self._lap("fluid", t0)
-        v = fluid.faces_to_centers(u)
-        scheme, weights = self.params.transport_scheme, self.params.weno_weights
-        phi = transport.advect(state.phi, v, self.grid, dt, scheme, periodic=self.periodic, weights=weights)
-        r0 = None
-        if state.r0 is not None:
-            r0 = transport.advect(state.r0, v, self.grid, dt, scheme, periodic=self.periodic, weights=weights)
+        phi, r0 = self._transport(state, geo, v, dt)
         t0 = self._lap("transport", t0)
         if self.lowpass is not None:   # in place: phi and r0 are this step's new arrays
             sigma = min(1.0, dt / self.params.filter_time)

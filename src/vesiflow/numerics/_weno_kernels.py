@@ -9,7 +9,8 @@ Two kernels, both on C-contiguous float64 arrays:
   from the two cells next to the wall.
 * :func:`weno5_stage` evaluates the fifth-order WENO (Jiang & Shu 1996; Hamilton–Jacobi form
   of Jiang & Peng 2000) upwind advection term ``A = u·∇φ`` at every cell centre of the padded
-  buffer and writes the fused combination ``out = a·phi0 + b·φ + c·A``. The plain operator is
+  buffer and writes the fused combination ``out = a·phi0 + b·φ + c·A``, for a stack of fields
+  that share the velocity, on a whole grid or on a box inside a padded block. The plain operator is
   ``(a, b, c) = (0, 0, 1)``; an explicit Euler step is ``(0, 1, −dt)``; the Shu–Osher SSP-RK3
   stages are combinations of the same form. This is the only implementation of the stencil.
 
@@ -148,41 +149,49 @@ def _add_axis(m3, m2, m1, c0, p1, p2, p3, vel, ih, eps, z, acc):
 
 
 @njit(inline="always", cache=True, fastmath=False)
-def _stage_plane(i, p, vel, ihx, ihy, ihz, ex, ey, ez, z, phi0, a, b, c, out, acc):
-    """One x-plane ``i`` of :func:`weno5_stage`; ``acc`` is a scratch row of length nz."""
-    ny, nz = out.shape[1], out.shape[2]
-    ii = i + 3
+def _stage_plane(i, p, vel, ihx, ihy, ihz, ex, ey, ez, z, phi0, a, b, c, out, acc, o0, o1, o2):
+    """One x-plane ``i`` of :func:`weno5_stage` for every field ``f`` of the stack; ``acc`` is a
+    scratch row of length nz."""
+    ny, nz = out.shape[2], out.shape[3]
+    ii = i + 3 + o0
     for j in range(ny):
-        jj = j + 3
-        acc[:] = 0.0
-        c0 = p[ii, jj, 3:nz + 3]
-        _add_axis(p[ii - 3, jj, 3:nz + 3], p[ii - 2, jj, 3:nz + 3], p[ii - 1, jj, 3:nz + 3], c0,
-                  p[ii + 1, jj, 3:nz + 3], p[ii + 2, jj, 3:nz + 3], p[ii + 3, jj, 3:nz + 3],
-                  vel[0, i, j], ihx, ex, z, acc)
-        _add_axis(p[ii, jj - 3, 3:nz + 3], p[ii, jj - 2, 3:nz + 3], p[ii, jj - 1, 3:nz + 3], c0,
-                  p[ii, jj + 1, 3:nz + 3], p[ii, jj + 2, 3:nz + 3], p[ii, jj + 3, 3:nz + 3],
-                  vel[1, i, j], ihy, ey, z, acc)
-        _add_axis(p[ii, jj, 0:nz], p[ii, jj, 1:nz + 1], p[ii, jj, 2:nz + 2], c0,
-                  p[ii, jj, 4:nz + 4], p[ii, jj, 5:nz + 5], p[ii, jj, 6:nz + 6],
-                  vel[2, i, j], ihz, ez, z, acc)
-        for k in range(nz):
-            res = c * acc[k]
-            if b != 0.0:
-                res += b * c0[k]
-            if a != 0.0:
-                res += a * phi0[i, j, k]
-            out[i, j, k] = res
+        jj = j + 3 + o1
+        k0 = 3 + o2
+        for f in range(out.shape[0]):
+            q = p[f]
+            acc[:] = 0.0
+            c0 = q[ii, jj, k0:k0 + nz]
+            _add_axis(q[ii - 3, jj, k0:k0 + nz], q[ii - 2, jj, k0:k0 + nz], q[ii - 1, jj, k0:k0 + nz], c0,
+                      q[ii + 1, jj, k0:k0 + nz], q[ii + 2, jj, k0:k0 + nz], q[ii + 3, jj, k0:k0 + nz],
+                      vel[0, i, j], ihx, ex, z, acc)
+            _add_axis(q[ii, jj - 3, k0:k0 + nz], q[ii, jj - 2, k0:k0 + nz], q[ii, jj - 1, k0:k0 + nz], c0,
+                      q[ii, jj + 1, k0:k0 + nz], q[ii, jj + 2, k0:k0 + nz], q[ii, jj + 3, k0:k0 + nz],
+                      vel[1, i, j], ihy, ey, z, acc)
+            _add_axis(q[ii, jj, k0 - 3:k0 - 3 + nz], q[ii, jj, k0 - 2:k0 - 2 + nz], q[ii, jj, k0 - 1:k0 - 1 + nz], c0,
+                      q[ii, jj, k0 + 1:k0 + 1 + nz], q[ii, jj, k0 + 2:k0 + 2 + nz], q[ii, jj, k0 + 3:k0 + 3 + nz],
+                      vel[2, i, j], ihz, ez, z, acc)
+            for k in range(nz):
+                res = c * acc[k]
+                if b != 0.0:
+                    res += b * c0[k]
+                if a != 0.0:
+                    res += a * phi0[f, i, j, k]
+                out[f, i, j, k] = res
 
 
 @njit(parallel=True, cache=True, fastmath=False)
-def weno5_stage(p, vel, ihx, ihy, ihz, phi0, a, b, c, out, weights):
-    """``out = a·phi0 + b·φ + c·(u·∇φ)_WENO5`` at every cell (see module docstring).
+def weno5_stage(p, vel, ihx, ihy, ihz, phi0, a, b, c, out, weights, o0, o1, o2):
+    """``out = a·phi0 + b·φ + c·(u·∇φ)_WENO5`` at every cell (see module docstring), for a stack
+    of ``m`` fields advected by the same velocity (one pass: each row of the velocity is read
+    once for all of them).
 
-    p     : (nx+6, ny+6, nz+6) padded φ (ghosts filled);
+    p     : (m, ≥ nx+6+o0, ≥ ny+6+o1, ≥ nz+6+o2) padded φ (ghosts filled); the cell (i, j, k)
+            of ``out`` is ``p[:, o0+3+i, o1+3+j, o2+3+k]`` (``o = 0`` for a whole padded grid;
+            a box inside a larger padded block has its offset there);
     vel   : (3, nx, ny, nz) cell-centre velocity;
     ihx.. : 1/dx, 1/dy, 1/dz;
-    phi0  : (nx, ny, nz), read only when ``a != 0``;
-    out   : (nx, ny, nz); may be the same array as ``phi0`` (each cell reads its own
+    phi0  : (m, nx, ny, nz), read only when ``a != 0``;
+    out   : (m, nx, ny, nz); may be the same array as ``phi0`` (each cell reads its own
             ``phi0`` value before writing it), never a view of ``p``;
     weights : WEIGHTS_JS (Jiang–Shu, ε = EPS_WENO) or WEIGHTS_Z (WENO-Z, ε = EPS_WENO_Z,
             p = 2); any other value is treated as WEIGHTS_JS (the public wrappers validate).
@@ -191,7 +200,7 @@ def weno5_stage(p, vel, ihx, ihy, ihz, phi0, a, b, c, out, weights):
     the cell centre is > 0, the right-biased D⁺ otherwise (its product with a zero velocity
     is zero). Parallel over x-planes; rows along z (contiguous) are processed one at a time.
     """
-    nx, nz = out.shape[0], out.shape[2]
+    nx, nz = out.shape[1], out.shape[3]
     z = weights == WEIGHTS_Z
     eps = EPS_WENO_Z if z else EPS_WENO
     ex = eps / (ihx * ihx)
@@ -199,7 +208,7 @@ def weno5_stage(p, vel, ihx, ihy, ihz, phi0, a, b, c, out, weights):
     ez = eps / (ihz * ihz)
     for i in prange(nx):
         acc = np.empty(nz)
-        _stage_plane(i, p, vel, ihx, ihy, ihz, ex, ey, ez, z, phi0, a, b, c, out, acc)
+        _stage_plane(i, p, vel, ihx, ihy, ihz, ex, ey, ez, z, phi0, a, b, c, out, acc, o0, o1, o2)
 
 
 @njit(inline="always", cache=True, fastmath=False)

@@ -202,11 +202,12 @@ _INNER = slice(1, -1)
 # =============================================================================
 # Discrete operators (NumPy reference implementations; also used by the periodic path)
 # =============================================================================
-def faces_to_centers(u, boundary: str | None = None) -> np.ndarray:
+def faces_to_centers(u, boundary: str | None = None, box: tuple | None = None) -> np.ndarray:
     """Cell-centred velocity, shape ``(3, nx, ny, nz)``: the average of each cell's two faces.
 
     This is the velocity the WENO transport of φ uses (paper §3.1). ``boundary`` is inferred
-    from the face shapes when not given.
+    from the face shapes when not given. ``box``: three slices ``slice(lo, hi)`` of the cells
+    (explicit bounds); only those cells are averaged and the result has the box's shape.
     """
     boundary = _boundary_from_faces(u) if boundary is None else _check_boundary(boundary)
     u = _as_faces(u, "u")
@@ -216,12 +217,22 @@ def faces_to_centers(u, boundary: str | None = None) -> np.ndarray:
         shape = (u[1].shape[0], u[0].shape[1], u[0].shape[2])
     else:
         shape = u[0].shape
-    out = np.empty((3,) + shape)
+    if box is None:
+        box = tuple(slice(0, n) for n in shape)
+    else:
+        box = tuple(box)
+        if len(box) != 3 or any(not isinstance(b, slice) or b.start is None or b.stop is None
+                                or not 0 <= b.start < b.stop <= n for b, n in zip(box, shape)):
+            raise ValueError(f"box must be three slices slice(lo, hi) within the cells {shape}, got {box!r}")
+    out = np.empty((3,) + tuple(b.stop - b.start for b in box))
     for a in range(3):
+        lo, hi = box[a].start, box[a].stop
         if boundary == "wall":
-            np.add(u[a][_sl(a, slice(1, None))], u[a][_sl(a, slice(None, -1))], out=out[a])
+            left = u[a][box[:a] + (slice(lo, hi),) + box[a + 1:]]
+            right = u[a][box[:a] + (slice(lo + 1, hi + 1),) + box[a + 1:]]
+            np.add(right, left, out=out[a])
         else:
-            np.add(u[a], np.roll(u[a], -1, axis=a), out=out[a])
+            np.add(u[a][box], np.roll(u[a], -1, axis=a)[box], out=out[a])
         out[a] *= 0.5
     return out
 

@@ -95,7 +95,7 @@ from vesiflow._checks import positive_finite
 from vesiflow.grid import Grid
 from vesiflow.numerics import _weno_kernels as _k
 
-__all__ = ["advection_weno5", "advect", "cfl_dt", "SCHEMES", "WENO_WEIGHTS", "EPS_WENO",
+__all__ = ["advection_weno5", "advect", "advect_box", "cfl_dt", "SCHEMES", "WENO_WEIGHTS", "EPS_WENO",
            "EPS_WENO_Z", "GHOST"]
 
 #: Time schemes accepted by :func:`advect`.
@@ -240,7 +240,7 @@ def advection_weno5(phi: np.ndarray, velocity: np.ndarray, grid: Grid, *,
     ihx, ihy, ihz = _inv_spacing(grid)
     with _threads(grid):
         p = _padded(phi, flags)
-        _k.weno5_stage(p, velocity, ihx, ihy, ihz, out, 0.0, 0.0, 1.0, out, code)
+        _k.weno5_stage(p[None], velocity, ihx, ihy, ihz, out[None], 0.0, 0.0, 1.0, out[None], code, 0, 0, 0)
     return out
 
 
@@ -287,7 +287,9 @@ def advect(phi: np.ndarray, velocity: np.ndarray, grid: Grid, dt: float,
     flags = _periodic_flags(periodic)
     out = _check_out(out, grid)
     ihx, ihy, ihz = _inv_spacing(grid)
-    stage = _k.weno5_stage
+    def stage(p, vel, ihx, ihy, ihz, phi0, a, b, c, out, code):
+        _k.weno5_stage(p[None], vel, ihx, ihy, ihz, phi0[None], a, b, c, out[None], code, 0, 0, 0)
+
     with _threads(grid):
         p = _padded(phi, flags)
         if scheme == "euler":
@@ -302,6 +304,58 @@ def advect(phi: np.ndarray, velocity: np.ndarray, grid: Grid, dt: float,
         _padded(tmp, flags, p)
         stage(p, velocity, ihx, ihy, ihz, phi, 1.0 / 3.0, 2.0 / 3.0, -2.0 / 3.0 * dt_f, out, code)
     return out
+
+
+def advect_box(fields: Sequence[np.ndarray], velocity: np.ndarray, grid: Grid, dt: float,
+               box: tuple, *, weights: str = "js") -> list:
+    """One explicit Euler WENO5 step of several fields by the same velocity, on a box only.
+
+    ``fields``: arrays of shape ``grid.shape`` (not modified); ``velocity``: the cell-centre
+    velocity on the box, shape ``(3, *box_shape)``; ``box``: three slices with explicit
+    bounds (``slice(lo, hi)``, ``0 ≤ lo < hi ≤ n``). Returns new full-grid arrays, one per
+    field: the field advanced by :func:`advect` (``scheme="euler"``, walls) on the box
+    cells, and unchanged outside the box.
+
+    Inside the box the result is :func:`advect`'s to round-off: the stencils read the field's
+    own values up to 3 cells beyond the box, and the wall extrapolation of :func:`advect`
+    where the box (within 3 cells) meets a wall. The fields are advanced in one pass
+    (:func:`vesiflow.numerics._weno_kernels.weno5_stage` on the stack). Walls only (the box
+    does not wrap).
+    """
+    code = _weight_code(weights)
+    dt_f = positive_finite("dt", dt)
+    fields = [_check_phi(f, grid) for f in fields]
+    lo, hi = [], []
+    for a, sl in enumerate(box):
+        n = grid.shape[a]
+        if not isinstance(sl, slice) or sl.start is None or sl.stop is None or not 0 <= sl.start < sl.stop <= n:
+            raise ValueError(f"box[{a}] must be a slice(lo, hi) with 0 <= lo < hi <= {n}, got {sl!r}")
+        lo.append(int(sl.start))
+        hi.append(int(sl.stop))
+    shape = tuple(b - a for a, b in zip(lo, hi))
+    velocity = np.asarray(velocity)
+    if velocity.shape != (3,) + shape:
+        raise ValueError(f"velocity must have shape (3, *box_shape) = {(3,) + shape}, got {velocity.shape}")
+    velocity = np.ascontiguousarray(velocity, dtype=np.float64)
+    # the box and 3 cells around it, clipped to the grid; fill_ghosts pads that block by 3
+    # (the wall extrapolation where the block meets a wall, unused values elsewhere)
+    ext = tuple(slice(max(a - GHOST, 0), min(b + GHOST, n)) for a, b, n in zip(lo, hi, grid.shape))
+    ext_shape = tuple(e.stop - e.start for e in ext)
+    m = len(fields)
+    padded = np.empty((m,) + tuple(n + 2 * GHOST for n in ext_shape))
+    for f, phi in enumerate(fields):
+        _k.fill_ghosts(np.ascontiguousarray(phi[ext]), False, False, False, padded[f])
+    out = np.empty((m,) + shape)
+    ihx, ihy, ihz = _inv_spacing(grid)
+    o = tuple(a - e.start for a, e in zip(lo, ext))
+    with _threads(grid):
+        _k.weno5_stage(padded, velocity, ihx, ihy, ihz, out, 0.0, 1.0, -dt_f, out, code, *o)
+    result = []
+    for f, phi in enumerate(fields):
+        new = phi.copy()
+        new[tuple(box)] = out[f]
+        result.append(new)
+    return result
 
 
 def cfl_dt(velocity: np.ndarray, grid: Grid, cfl: float = 0.5) -> float:

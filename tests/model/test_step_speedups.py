@@ -1,0 +1,157 @@
+"""The optimised paths of the stabilised step against the paths they replace (issue 19).
+
+* the implicit area constraint with one fluid solve per step (the constraint's response reused
+  while the area gradient and dt stay within ``Params.constraint_response_tol``,
+  ``Stepper._constraint_response``) against a fresh response every step (tolerance 0: the old
+  two-solve step, to round-off);
+* the transport of φ and r0 confined to the transport box in one pass
+  (``transport.advect_box``) against the full-grid transport (``box=False``).
+
+Reference: ``Stepper(box=False)`` with ``constraint_response_tol=0`` (the full-grid forces equal
+the box forces to round-off, tests/model/test_stepping.py), 24³ prolate τ = 0.9 (R0 = 0.2), the
+default sweep's model (stabilised, κ = 1e6) at gain 1000, 20 steps.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from vesiflow.grid import Grid
+from vesiflow.model import shapes, stepping
+from vesiflow.model.params import Params
+from vesiflow.numerics import fluid, transport
+from vesiflow.runs import diagnostics
+
+
+def _prolate(n):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return shapes.prolate(Grid(n), 0.9, R0=0.2)
+
+
+def _run(n, steps, box=True, **kw):
+    grid = Grid(n)
+    params = Params(time_stepping="stabilised", area_constraint=1e6, dt_gain=1000.0, **kw)
+    st = stepping.Stepper(grid, params, threads=1, box=box)
+    s = st.initial_state(_prolate(n))
+    areas = []
+    for _ in range(steps):
+        s = st.step(s, st.stable_dt(s))
+        areas.append(st.geometry(s).area_estimate() / st.reference_area - 1.0)
+    return st, s, np.asarray(areas)
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return _run(24, 20, box=False, constraint_response_tol=0.0)
+
+
+def _max_rel(a, b):
+    return max(float(np.abs(x - y).max()) for x, y in zip(a, b)) / max(float(np.abs(y).max()) for y in b)
+
+
+@pytest.mark.parametrize("tol", [0.0, 0.5])
+def test_one_solve_constraint_against_the_two_solve_formula(tol):
+    """One step from a moving state (4 steps in, the multiplier guess x̃ ≠ 0). Tolerance 0: the
+    step equals the two-solve step u₀ − x w with x = c⟨g_f, u₀⟩/(1 + c⟨g_f, w⟩), g_f the
+    gradient averaged to the faces (the former implementation, written out here with a second
+    solver) to round-off (measured 2e-15 relative). Any tolerance: the multiplier satisfies
+    x = c⟨g_f, uⁿ⁺¹⟩ with the final velocity (the implicit area rate equation), and the
+    cell-centre velocity handed to the transport is that of uⁿ⁺¹ on the transport box."""
+    grid = Grid(24)
+    params = Params(time_stepping="stabilised", area_constraint=1e6, dt_gain=1000.0, constraint_response_tol=tol)
+    st = stepping.Stepper(grid, params, threads=1)
+    s = st.initial_state(_prolate(24))
+    for _ in range(4):
+        s = st.step(s, st.stable_dt(s))
+    assert st._multiplier != 0.0
+    geo = st.geometry(s)
+    force = geo.scatter(geo.box_force(st.reference_area))
+    dt = st.stable_dt(s)
+    u, p, v = st._fluid_step(s, geo, force, dt)
+    solver = fluid.FluidSolver(grid, params.Re, threads=1, stabiliser=stepping.stabiliser_coefficients(params))
+    g = geo.scatter(geo.area_gradient())
+    gf = fluid.centers_to_faces(g)
+    c = params.area_constraint * dt * grid.cell_volume / st.reference_area
+    assert st._multiplier == pytest.approx(c * sum(float(np.vdot(a, b)) for a, b in zip(gf, u)), rel=1e-10)
+    np.testing.assert_allclose(v, fluid.faces_to_centers(u)[(slice(None),) + geo.transport_slices], rtol=0,
+                               atol=1e-14 * np.abs(v).max())
+    if tol > 0:
+        return
+    u0, p0 = solver.step(s.u, force, dt, p=s.p)
+    w, pw = solver.step(solver.zeros_velocity(), g, dt, p=np.zeros(grid.shape))
+    x = c * sum(float(np.vdot(a, b)) for a, b in zip(gf, u0)) / (1.0 + c * sum(float(np.vdot(a, b)) for a, b in zip(gf, w)))
+    assert _max_rel(u, [a - x * b for a, b in zip(u0, w)]) < 1e-12
+    np.testing.assert_allclose(p, p0 - x * pw, rtol=0, atol=1e-12 * np.abs(p0).max())
+
+
+def test_default_step_matches_the_reference(reference):
+    """The default step (response reused at tolerance 0.02, transport on the box) against the
+    reference after 20 steps. Measured: 11 of 20 responses solved; du/max|u| 1.8e-4 (the
+    first steps from rest change g fastest; 1.1e-5 at 32³ after 100 steps); φ at the membrane
+    (|φ| < 2Δx) 3.1e-5 Δx, within 6 cells 1.9e-4 Δx (the transport box's edges); the far field
+    differs (not advected outside the box, up to 0.3 Δx) but keeps its sign everywhere; the
+    area constraint holds as tightly (largest drift 9.9048e-4 both); the total energy differs
+    by 1.3e-6 (relative). Tolerances: about 3x the measured."""
+    st_ref, ref, a_ref = reference
+    st, s, a = _run(24, 20)
+    grid = Grid(24)
+    assert st.response_solves < 15
+    assert _max_rel(s.u, ref.u) < 6e-4
+    d = np.abs(s.phi - ref.phi) / grid.dx
+    assert float(d[np.abs(ref.phi) < 2 * grid.dx].max()) < 1e-4
+    assert float(d[np.abs(ref.phi) < 6 * grid.dx].max()) < 6e-4
+    assert np.array_equal(s.phi < 0, ref.phi < 0)
+    assert np.abs(a).max() == pytest.approx(np.abs(a_ref).max(), rel=1e-4)
+    e, e_ref = (diagnostics.measure(t, x, 0.0)["total_energy"] for t, x in ((st, s), (st_ref, ref)))
+    assert e == pytest.approx(e_ref, rel=4e-6)
+
+
+def test_transport_box_alone_changes_the_band_by_round_off_over_20_steps(reference):
+    """Only the box transport (fresh response every step): measured du/max|u| 6.8e-9, φ at the
+    membrane (|φ| < 2Δx) 3.4e-9 Δx, within 6 cells 1.8e-4 Δx (the box edges,
+    TRANSPORT_MARGIN = 2 cells beyond the band box); total energy 3e-10."""
+    st_ref, ref, _ = reference
+    st, s, _ = _run(24, 20, constraint_response_tol=0.0)
+    grid = Grid(24)
+    assert _max_rel(s.u, ref.u) < 2e-8
+    d = np.abs(s.phi - ref.phi) / grid.dx
+    assert float(d[np.abs(ref.phi) < 2 * grid.dx].max()) < 1e-8
+    assert float(d[np.abs(ref.phi) < 6 * grid.dx].max()) < 6e-4
+
+
+@pytest.mark.parametrize("weights", ["js", "z"])
+def test_advect_box_equals_advect_on_the_box(weights):
+    """On its box advect_box is advect (walls, Euler) bit for bit, for each field of the stack
+    and boxes inside, touching and spanning the walls; outside the box the fields are kept."""
+    rng = np.random.default_rng(7)
+    grid = Grid((12, 13, 14))
+    fields = [rng.standard_normal(grid.shape) for _ in range(2)]
+    vel = rng.standard_normal((3,) + grid.shape)
+    dt = 0.2 * transport.cfl_dt(vel, grid)
+    full = [transport.advect(f, vel, grid, dt, weights=weights) for f in fields]
+    for box in [(slice(0, 12), slice(0, 13), slice(0, 14)), (slice(4, 9), slice(3, 10), slice(5, 9)),
+                (slice(0, 5), slice(8, 13), slice(1, 13))]:
+        out = transport.advect_box(fields, vel[(slice(None),) + box], grid, dt, box, weights=weights)
+        outside = np.ones(grid.shape, bool)
+        outside[box] = False
+        for o, f, f0 in zip(out, full, fields):
+            np.testing.assert_array_equal(o[box], f[box])
+            np.testing.assert_array_equal(o[outside], f0[outside])
+
+
+def test_advect_box_refuses_a_bad_box_or_velocity():
+    grid = Grid(8)
+    phi = np.zeros(grid.shape)
+    with pytest.raises(ValueError, match=r"box\[1\]"):
+        transport.advect_box([phi], np.zeros((3, 8, 8, 8)), grid, 0.1, (slice(0, 8), slice(None), slice(0, 8)))
+    with pytest.raises(ValueError, match="velocity"):
+        transport.advect_box([phi], np.zeros((3, 8, 8, 8)), grid, 0.1, (slice(0, 4), slice(0, 8), slice(0, 8)))
+
+
+def test_constraint_response_tol_is_validated():
+    with pytest.raises(ValueError, match="constraint_response_tol"):
+        Params(constraint_response_tol=1.0)
+    with pytest.raises(ValueError, match="constraint_response_tol"):
+        Params(constraint_response_tol=-0.1)
