@@ -18,7 +18,8 @@ step: *constraint* (the fluid solves of the implicit constraint's response, tota
 ``solves`` of them in the timed steps) and *diagnostics* (one ``diagnostics.measure`` per
 ``run.diagnostics_every`` steps, its median time / that interval). ``step`` is the median of the
 step without the constraint's solves plus their amortised cost; ``ratio`` = step / floor.
-``--full`` also times the whole-grid evaluation (box=False) for comparison; ``--numpy-forces``
+``peak MB``: the process's peak resident memory so far (sizes run in the order given: the
+largest N's peak is its own). ``--full`` also times the whole-grid evaluation (box=False) for comparison; ``--numpy-forces``
 the numpy force path.
 
 The last line is machine-readable: ``N=64 step_ms=<step>``.
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import time
 from pathlib import Path
@@ -132,7 +134,7 @@ def main(argv=None):
           f"forces by {'numpy' if args.numpy_forces else 'numba kernels'}")
     print(f"{'N':>4s} {'forces':>6s} {'floor':>7s} {'step':>7s} {'ratio':>5s} {'(min)':>7s} {'forces':>7s} "
           f"{'fluid':>7s} {'transp':>7s} {'filter':>6s} {'constr':>6s} {'solves':>6s} {'diag':>6s} "
-          f"{'/record':>7s}  box")
+          f"{'/record':>7s} {'peak MB':>7s}  box")
     rows = {}
     for n in args.sizes:
         for box in ((True, False) if args.full else (True,)):
@@ -143,7 +145,8 @@ def main(argv=None):
             print(f"{n:4d} {'box' if box else 'full':>6s} {r['floor']:7.1f} {r['step']:7.1f} "
                   f"{r['step'] / r['floor']:5.2f} {r['min']:7.1f} {r['forces']:7.1f} {r['fluid']:7.1f} "
                   f"{r['transport']:7.1f} {r['filter']:6.1f} {r['constraint']:6.1f} {r['solves']:3d}/{steps:<2d} "
-                  f"{r['diagnostics']:6.1f} {r['diag_record']:7.1f}  {r['box']} "
+                  f"{r['diagnostics']:6.1f} {r['diag_record']:7.1f} "
+                  f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:7.0f}  {r['box']} "
                   f"({100 * r['box_fraction']:.0f} % of the grid), last dt {r['dt']:.3g}, "
                   f"{r['rejections']} CFL retries", flush=True)
     n = 64 if 64 in rows else max(rows)

@@ -38,7 +38,10 @@ FORMAT_VERSION = 1
 #: solver had before they existed: at that value they are left out of the fingerprint, so a
 #: checkpoint of an earlier version is still resumed (tests/runs/test_checkpoint.py)
 _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3,
-                "area_gradient": "shape"}
+                "area_gradient": "shape",
+                # the solver before had a fresh response every step (0); the default reuse changes
+                # a run by ~1e-4 of max|u| (tests/model/test_step_speedups.py), so it resumes those
+                "constraint_response_tol": 0.02}
 
 
 class CheckpointMismatch(ValueError):

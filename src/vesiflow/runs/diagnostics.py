@@ -26,8 +26,13 @@ import numpy as np
 from vesiflow.numerics import fluid, integrals, mesh, topology
 from vesiflow.runs.variables import VARIABLES
 
-__all__ = ["DRIFT_REFERENCE", "VARIABLES", "measure"]
+__all__ = ["DRIFT_REFERENCE", "THICKNESS_EVERY", "THICKNESS_WATCH", "VARIABLES", "measure"]
 
+#: the recorder measures the thickness and the gap (two medial-ball searches, about half the
+#: cost of a row at 64³) at the first row, every THICKNESS_EVERY-th row and the last one, and at
+#: every row while the last measured thickness or gap is below pinch_cells + THICKNESS_WATCH cells
+THICKNESS_EVERY = 5
+THICKNESS_WATCH = 4.0
 #: the t = 0 values the drifts are taken against (kept by the recorder and its checkpoints)
 DRIFT_REFERENCE = ("area", "volume", "area_mesh", "volume_mesh")
 
@@ -50,12 +55,16 @@ def area_and_volume(bg, params) -> tuple[float, float]:
     return s, v
 
 
-def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
+def measure(stepper, state, dt: float, reference: dict | None = None, thickness: bool = True) -> dict:
     """One diagnostics row for ``state`` (see :data:`VARIABLES`); ``reference`` holds the t = 0
     values of :data:`DRIFT_REFERENCE` for the drifts (taken from this row where missing).
 
     The geometry is the stepper's (:meth:`~vesiflow.model.stepping.Stepper.geometry`, on the band
-    box and shared with the next step)."""
+    box and shared with the next step). ``thickness=False`` leaves out the two medial-ball
+    searches (``min_thickness_cells`` and ``min_gap_cells`` are then NaN), the costliest part
+    of a row; the recorder takes them every :data:`THICKNESS_EVERY` rows. The Euler
+    characteristic is taken on the band box when no cell outside it is inside the vesicle
+    (the same set of cells, so the same number)."""
     grid, params = stepper.grid, stepper.params
     bg = stepper.geometry(state)
     geo = bg.geometry
@@ -72,7 +81,8 @@ def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
     band = geo.delta_field > 0
     stretch = geo.norm / (bg.r0 if bg.r0 is not None else 1.0)
     # the membrane samples from the band box's geometry (its ∇φ is the full grid's there)
-    samples = topology.surface_samples(geo.phi, bg.box_grid, geo.grad)
+    samples = topology.surface_samples(geo.phi, bg.box_grid, geo.grad) if thickness else None
+    inside_outside_box = int(np.count_nonzero(state.phi < 0)) - int(np.count_nonzero(geo.phi < 0))
     return {
         "energy": en["willmore"] / (16 * np.pi),
         "bending_energy": en["bending"],
@@ -95,9 +105,9 @@ def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
         "max_divergence": float(np.abs(fluid.divergence(state.u, grid)).max()),
         "min_stretch": float(stretch[band].min()) if band.any() else np.nan,
         "max_stretch": float(stretch[band].max()) if band.any() else np.nan,
-        "min_thickness_cells": topology.min_thickness(state.phi, grid, samples) / grid.dx,
-        "min_gap_cells": topology.min_gap(state.phi, grid, samples) / grid.dx,
-        "euler_characteristic": topology.euler_characteristic(state.phi),
+        "min_thickness_cells": topology.min_thickness(state.phi, grid, samples) / grid.dx if thickness else np.nan,
+        "min_gap_cells": topology.min_gap(state.phi, grid, samples) / grid.dx if thickness else np.nan,
+        "euler_characteristic": topology.euler_characteristic(state.phi if inside_outside_box else geo.phi),
         "dt": float(dt),
         "step": int(state.step),
     }

@@ -68,10 +68,14 @@ class Observer:
 
 
 class DiagnosticsRecorder(Observer):
-    """Records :data:`vesiflow.runs.diagnostics.VARIABLES` every ``every`` steps (and at t = 0 and the end)."""
+    """Records :data:`vesiflow.runs.diagnostics.VARIABLES` every ``every`` steps (and at t = 0 and the end);
+    the thickness and the gap on the first, every :data:`~vesiflow.runs.diagnostics.THICKNESS_EVERY`-th
+    and the last row, and on every row while the last measured one is within
+    :data:`~vesiflow.runs.diagnostics.THICKNESS_WATCH` cells of ``pinch_cells`` (NaN on the others)."""
 
-    def __init__(self, every: int, live_path=None):
+    def __init__(self, every: int, live_path=None, pinch_cells: float = 0.0):
         self.every = int(every)
+        self.pinch_cells = float(pinch_cells)
         self.times: list[float] = []
         self.rows: list[dict] = []
         self.reference: dict | None = None
@@ -112,10 +116,11 @@ class DiagnosticsRecorder(Observer):
         ref = {k: float(data[f"reference_{k}"]) for k in diagnostics.DRIFT_REFERENCE if f"reference_{k}" in data}
         self.reference = ref or None
 
-    def _record(self, stepper, state, dt):
+    def _record(self, stepper, state, dt, last=False):
         if self.times and state.t == self.times[-1]:
             return
-        row = diagnostics.measure(stepper, state, dt, self.reference)
+        thickness = last or len(self.rows) % diagnostics.THICKNESS_EVERY == 0 or self._near_pinch()
+        row = diagnostics.measure(stepper, state, dt, self.reference, thickness=thickness)
         if self.reference is None or len(self.reference) < len(diagnostics.DRIFT_REFERENCE):
             # the first row's values (those an older checkpoint lacks, from the first row after it)
             self.reference = {**{k: row[k] for k in diagnostics.DRIFT_REFERENCE}, **(self.reference or {})}
@@ -125,6 +130,15 @@ class DiagnosticsRecorder(Observer):
         self.times.append(state.t)
         self.rows.append(row)
         self._write_live(row)
+
+    def _near_pinch(self) -> bool:
+        """The last measured thickness or gap is within THICKNESS_WATCH cells of pinch_cells."""
+        bound = self.pinch_cells + diagnostics.THICKNESS_WATCH
+        for name in ("min_thickness_cells", "min_gap_cells"):
+            measured = [r[name] for r in self.rows if not math.isnan(r[name])]
+            if measured and measured[-1] < bound:
+                return True
+        return False
 
     def start(self, stepper, state):
         if not self.rows:  # (a recorder restored from a checkpoint goes on where it was)
@@ -136,7 +150,7 @@ class DiagnosticsRecorder(Observer):
             self._record(stepper, state, dt)
 
     def finish(self, stepper, state):
-        self._record(stepper, state, getattr(self, "_last_dt", 0.0))
+        self._record(stepper, state, getattr(self, "_last_dt", 0.0), last=True)
 
     def relative_energy_rate(self) -> float:
         """|ΔE_total| / (E_total Δt) over the last recorded interval (inf before two records)."""
@@ -336,7 +350,7 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
         state = fresh
     if params.dt is not None:
         stepper.check_dt(params.dt)
-    diag = DiagnosticsRecorder(params.diagnostics_every, live_path=live_diagnostics)
+    diag = DiagnosticsRecorder(params.diagnostics_every, live_path=live_diagnostics, pinch_cells=params.pinch_cells)
     snaps = SnapshotRecorder(params.output_interval)
     watchers: list[Observer] = [diag, snaps, ProgressLogger(params.t_end, diagnostics=diag), *observers]
     saver = None
