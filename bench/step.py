@@ -2,9 +2,10 @@
 
 The model is the default sweep's: the ``model`` section of ``config/config.yaml`` (``--config``)
 read into ``Params`` (scheme, area constraint, parameters); ``--scheme``, ``--kappa`` and
-``--dt-gain`` override it. Shape: the paper's ellipsoid (a = b = 0.35, c = 0.1, τ ≈ 0.6) scaled to
-the box; dt from the stability limits at every step (``Stepper.stable_dt``, as a run takes it). Threads: ``--threads`` (default 1, as the sweep runs one
-case per core) for FFTW and every Numba kernel.
+``--dt-gain`` override it. Shape (``--shape``): the paper's ellipsoid (a = b = 0.35, c = 0.1,
+τ ≈ 0.6) scaled to the box, or a sweep case (``prolate:0.9``); dt from the stability limits at
+every step (``Stepper.stable_dt``, as a run takes it). Threads: ``--threads`` (default 1, as the
+sweep runs one case per core) for FFTW and every Numba kernel.
 
 After ``--warm`` warm-up steps (numba compilation, FFTW plans), ``--steps`` steps are timed one
 by one, each followed by one timing of the *floor*: the 8 real-to-real 3-D transforms that one
@@ -65,10 +66,18 @@ def floor_ms(solver: fluid.FluidSolver) -> float:
     return 1e3 * (time.perf_counter() - t0)
 
 
+def initial_shape(grid: Grid, shape: str) -> np.ndarray:
+    """``paper-ellipsoid`` or ``<family>:<tau>`` (a sweep case: ``prolate:0.9``, R0 = 0.2)."""
+    if shape == "paper-ellipsoid":
+        return shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
+    family, tau = shape.split(":")
+    return getattr(shapes, family)(grid, float(tau), R0=0.2)
+
+
 def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: int, box: bool = True,
-          diag: bool = True) -> dict:
+          diag: bool = True, shape: str = "paper-ellipsoid") -> dict:
     grid = Grid(n)
-    phi = shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
+    phi = initial_shape(grid, shape)
     timings: dict = {}
     st = Stepper(grid, params, threads=threads, box=box, timings=timings)
     ref = fluid.FluidSolver(grid, params.Re, threads=threads)
@@ -76,7 +85,7 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
     for _ in range(warm):
         s = st.step(s, st.stable_dt(s))
         floor_ms(ref)
-    solves0 = st.response_solves
+    solves0 = getattr(st, "response_solves", 0)
     total, floor, parts = [], [], {"forces": [], "fluid": [], "transport": [], "filter": [], "constraint": []}
     diag_ms = []
     for k in range(steps):
@@ -99,7 +108,7 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
     return {"N": n, "step": step, "min": min(total), "floor": med(floor),
             **{key: med(v) for key, v in parts.items() if key != "constraint"},
             "fluid": med([a - b for a, b in zip(parts["fluid"], parts["constraint"])]),
-            "constraint": constraint, "solves": st.response_solves - solves0,
+            "constraint": constraint, "solves": getattr(st, "response_solves", 0) - solves0,
             "diag_record": med(diag_ms) if diag_ms else float("nan"),
             "diagnostics": med(diag_ms) / every if diag_ms else float("nan"),
             "box": geo.box_shape, "box_fraction": float(np.prod(geo.box_shape)) / grid.size, "dt": st.last_dt,
@@ -112,6 +121,8 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=15)
     ap.add_argument("--warm", type=int, default=3)
     ap.add_argument("--threads", type=int, default=1, help="FFTW and Numba threads (default 1)")
+    ap.add_argument("--shape", default="paper-ellipsoid",
+                    help="paper-ellipsoid (default) or a sweep case <family>:<tau>, e.g. prolate:0.9 (R0 = 0.2)")
     ap.add_argument("--config", default=str(CONFIG), help="workflow config whose model section is timed")
     ap.add_argument("--full", action="store_true", help="also time the full-grid force evaluation")
     ap.add_argument("--scheme", choices=("explicit", "stabilised"), default=None, help="override time_stepping")
@@ -129,7 +140,7 @@ def main(argv=None):
         if value is not None:
             model[key] = value
     params = Params.from_dict(model)
-    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; threads {args.threads}; "
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; threads {args.threads}; {args.shape}; "
           f"model {model} (from {args.config}); diagnostics every {every} steps; "
           f"forces by {'numpy' if args.numpy_forces else 'numba kernels'}")
     print(f"{'N':>4s} {'forces':>6s} {'floor':>7s} {'step':>7s} {'ratio':>5s} {'(min)':>7s} {'forces':>7s} "
@@ -139,7 +150,8 @@ def main(argv=None):
     for n in args.sizes:
         for box in ((True, False) if args.full else (True,)):
             steps = args.steps if n < 128 else max(5, args.steps // 3)
-            r = bench(n, params, steps, args.warm, args.threads, every, box=box, diag=not args.no_diagnostics)
+            r = bench(n, params, steps, args.warm, args.threads, every, box=box, diag=not args.no_diagnostics,
+                      shape=args.shape)
             if box:
                 rows[n] = r
             print(f"{n:4d} {'box' if box else 'full':>6s} {r['floor']:7.1f} {r['step']:7.1f} "

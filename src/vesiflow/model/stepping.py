@@ -586,9 +586,12 @@ class Stepper:
         t0 = _time.perf_counter()
         g_full = np.zeros((3,) + self.grid.shape)
         g_full[cells] = g
-        pressure = self.fluid.pressure
-        w, pw = self.fluid.step(self.fluid.zeros_velocity(), g_full, dt, p=np.zeros(self.grid.shape))
-        self.fluid.pressure = pressure
+        pressure, convection = self.fluid.pressure, self.fluid.convection
+        self.fluid.convection = False       # from rest: N(0) = 0, no need to evaluate it
+        try:
+            w, pw = self.fluid.step(self.fluid.zeros_velocity(), g_full, dt, p=np.zeros(self.grid.shape))
+        finally:
+            self.fluid.pressure, self.fluid.convection = pressure, convection
         self._response = {"dt": dt, "g": g_full, "norm2": float(np.vdot(g, g)), "w": w, "p": pw}
         self.response_solves += 1
         self._lap("constraint", t0)

@@ -81,13 +81,14 @@ class DiagnosticsRecorder(Observer):
         self.reference: dict | None = None
         self.live_path = live_path
 
-    def _write_live(self, row: dict) -> None:
+    def _write_live(self, row: dict, rewrite: bool = False) -> None:
         """Append the row to the tab-separated live file, flushed and synced, so that a long
-        run can be watched (``pandas.read_csv(path, sep="\t")``) at any moment."""
+        run can be watched (``pandas.read_csv(path, sep="\t")``) at any moment (``rewrite``:
+        write the whole file again, the last row having changed)."""
         if self.live_path is None:
             return
         names = list(diagnostics.VARIABLES)
-        new = not os.path.exists(self.live_path) or not self.rows[:-1]
+        new = rewrite or not os.path.exists(self.live_path) or not self.rows[:-1]
         with open(self.live_path, "w" if new else "a") as fh:
             if new:
                 fh.write("time\t" + "\t".join(names) + "\n")
@@ -118,6 +119,10 @@ class DiagnosticsRecorder(Observer):
 
     def _record(self, stepper, state, dt, last=False):
         if self.times and state.t == self.times[-1]:
+            if last and math.isnan(self.rows[-1]["min_thickness_cells"]):
+                # the last row was recorded without the thickness: measure it again with it
+                self.rows[-1] = diagnostics.measure(stepper, state, dt, self.reference, thickness=True)
+                self._write_live(self.rows[-1], rewrite=True)
             return
         thickness = last or len(self.rows) % diagnostics.THICKNESS_EVERY == 0 or self._near_pinch()
         row = diagnostics.measure(stepper, state, dt, self.reference, thickness=thickness)
