@@ -17,7 +17,10 @@ rank-one correction), *transport* (WENO5 of φ and r0, one pass on the transport
 *filter* (``filter_order``, 0 by default) and the amortised costs of what is not done every
 step: *constraint* (the fluid solves of the implicit constraint's response, total time / steps;
 ``solves`` of them in the timed steps) and *diagnostics* (one ``diagnostics.measure`` per
-``run.diagnostics_every`` steps, its median time / that interval). ``step`` is the median of the
+``run.diagnostics_every`` steps, with the thickness one row in ``THICKNESS_EVERY``, over that
+interval; ``/record`` a row with the thickness). Clock (``--clock``): the process's CPU time by
+default with one thread (what the step costs, whatever else runs on the machine), wall time
+otherwise. ``step`` is the median of the
 step without the constraint's solves plus their amortised cost; ``ratio`` = step / floor.
 ``peak MB``: the process's peak resident memory so far (sizes run in the order given: the
 largest N's peak is its own). ``--full`` also times the whole-grid evaluation (box=False) for comparison; ``--numpy-forces``
@@ -33,6 +36,7 @@ import os
 import resource
 import statistics
 import time
+import types
 from pathlib import Path
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -44,6 +48,7 @@ import yaml  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
 from vesiflow.model import shapes  # noqa: E402
 from vesiflow.model.params import Params  # noqa: E402
+from vesiflow.model import stepping  # noqa: E402
 from vesiflow.model.stepping import Stepper  # noqa: E402
 from vesiflow.numerics import fluid, forces  # noqa: E402
 from vesiflow.runs import diagnostics  # noqa: E402
@@ -58,12 +63,16 @@ def sweep_config(path=CONFIG) -> tuple[dict, int]:
     return dict(cfg.get("model", {})), int(every)
 
 
+#: the clock of every timing here (and of the Stepper's breakdown): see --clock
+clock = time.perf_counter
+
+
 def floor_ms(solver: fluid.FluidSolver) -> float:
     """One execution of the 8 transforms of a walled projection step (ms)."""
-    t0 = time.perf_counter()
+    t0 = clock()
     for plan in solver.plans.values():
         plan.execute()
-    return 1e3 * (time.perf_counter() - t0)
+    return 1e3 * (clock() - t0)
 
 
 def initial_shape(grid: Grid, shape: str) -> np.ndarray:
@@ -87,20 +96,23 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
         floor_ms(ref)
     solves0 = getattr(st, "response_solves", 0)
     total, floor, parts = [], [], {"forces": [], "fluid": [], "transport": [], "filter": [], "constraint": []}
-    diag_ms = []
+    diag_ms, diag_full = [], []
     for k in range(steps):
         timings.clear()
-        t0 = time.perf_counter()
+        t0 = clock()
         dt = st.stable_dt(s)
         s = st.step(s, dt)
-        total.append(1e3 * (time.perf_counter() - t0))
+        total.append(1e3 * (clock() - t0))
         for key in parts:
             parts[key].append(1e3 * timings.get(key, 0.0))
         floor.append(floor_ms(ref))
         if diag and k % max(1, steps // 5) == 0:
-            t0 = time.perf_counter()
-            diagnostics.measure(st, s, dt)
-            diag_ms.append(1e3 * (time.perf_counter() - t0))
+            t0 = clock()
+            diagnostics.measure(st, s, dt, thickness=False)
+            diag_ms.append(1e3 * (clock() - t0))
+            t0 = clock()
+            diagnostics.measure(st, s, dt, thickness=True)
+            diag_full.append(1e3 * (clock() - t0))
     med = statistics.median
     constraint = sum(parts["constraint"]) / steps
     step = med([a - b for a, b in zip(total, parts["constraint"])]) + constraint
@@ -109,8 +121,10 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
             **{key: med(v) for key, v in parts.items() if key != "constraint"},
             "fluid": med([a - b for a, b in zip(parts["fluid"], parts["constraint"])]),
             "constraint": constraint, "solves": getattr(st, "response_solves", 0) - solves0,
-            "diag_record": med(diag_ms) if diag_ms else float("nan"),
-            "diagnostics": med(diag_ms) / every if diag_ms else float("nan"),
+            "diag_record": med(diag_full) if diag_ms else float("nan"),
+            # rows without the thickness, and one in THICKNESS_EVERY with it (runs.simulate)
+            "diagnostics": (med(diag_ms) + (med(diag_full) - med(diag_ms)) / diagnostics.THICKNESS_EVERY) / every
+            if diag_ms else float("nan"),
             "box": geo.box_shape, "box_fraction": float(np.prod(geo.box_shape)) / grid.size, "dt": st.last_dt,
             "rejections": st.rejections}
 
@@ -130,8 +144,15 @@ def main(argv=None):
     ap.add_argument("--dt-gain", type=float, default=None, help="override dt_gain")
     ap.add_argument("--filter-order", type=int, default=None, help="override filter_order")
     ap.add_argument("--no-diagnostics", action="store_true", help="do not time diagnostics.measure")
+    ap.add_argument("--clock", choices=("cpu", "wall"), default=None,
+                    help="cpu: process CPU time (default with --threads 1: robust to other jobs on the "
+                         "machine); wall: perf_counter (default with more threads)")
     ap.add_argument("--numpy-forces", action="store_true", help="forces by the numpy path, not the Numba kernels")
     args = ap.parse_args(argv)
+    global clock
+    use_cpu = args.clock == "cpu" or (args.clock is None and args.threads == 1)
+    clock = time.process_time if use_cpu else time.perf_counter
+    stepping._time = types.SimpleNamespace(perf_counter=clock)   # the Stepper's breakdown alike
     forces._KERNELS = not args.numpy_forces
     numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     model, every = sweep_config(args.config)
@@ -140,7 +161,8 @@ def main(argv=None):
         if value is not None:
             model[key] = value
     params = Params.from_dict(model)
-    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; threads {args.threads}; {args.shape}; "
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}; threads {args.threads}; "
+          f"{'CPU' if use_cpu else 'wall'} time; {args.shape}; "
           f"model {model} (from {args.config}); diagnostics every {every} steps; "
           f"forces by {'numpy' if args.numpy_forces else 'numba kernels'}")
     print(f"{'N':>4s} {'forces':>6s} {'floor':>7s} {'step':>7s} {'ratio':>5s} {'(min)':>7s} {'forces':>7s} "

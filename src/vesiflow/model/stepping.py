@@ -399,6 +399,12 @@ class BandGeometry:
                 "willmore": self.integrate(geo.H ** 2 * geo.delta_field)}
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """``Σ a·b`` over all entries of two ``(3, nx, ny, nz)`` arrays, without BLAS (``np.vdot`` calls OpenBLAS, whose threads spin
+    after each call and took a one-thread 32³ step from 22 to 58 ms of CPU time)."""
+    return float(np.einsum("ijkl,ijkl->", a, b))
+
+
 def remove_resultant(force: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """``force − δ (Σ force / Σ δ)`` per component: the force less its resultant, spread along
     the membrane with the weight δ_ε (``force`` ``(3, *shape)``, ``delta`` ``shape``); the
@@ -552,8 +558,8 @@ class Stepper:
         w, pw = self._constraint_response(geo, g, dt)
         vw = fluid.faces_to_centers(w, box=tbox)
         c = kappa * dt * self.grid.cell_volume / self.reference_area
-        g_u = c * float(np.vdot(g, v[local]))
-        a = c * float(np.vdot(g, vw[local]))
+        g_u = c * _dot(g, v[local])
+        a = c * _dot(g, vw[local])
         x = (g_u + guess * a) / (1.0 + a)         # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
         y = x - guess
         for ua, wa in zip(u, w):
@@ -580,7 +586,7 @@ class Stepper:
         if ref is not None and abs(dt / ref["dt"] - 1.0) <= tol:
             g_ref = ref["g"]
             inside = g_ref[cells]
-            diff2 = float(np.sum((g - inside) ** 2)) + ref["norm2"] - float(np.vdot(inside, inside))
+            diff2 = float(np.sum((g - inside) ** 2)) + ref["norm2"] - _dot(inside, inside)
             if diff2 <= tol * tol * ref["norm2"]:
                 return ref["w"], ref["p"]
         t0 = _time.perf_counter()
@@ -592,7 +598,7 @@ class Stepper:
             w, pw = self.fluid.step(self.fluid.zeros_velocity(), g_full, dt, p=np.zeros(self.grid.shape))
         finally:
             self.fluid.pressure, self.fluid.convection = pressure, convection
-        self._response = {"dt": dt, "g": g_full, "norm2": float(np.vdot(g, g)), "w": w, "p": pw}
+        self._response = {"dt": dt, "g": g_full, "norm2": _dot(g, g), "w": w, "p": pw}
         self.response_solves += 1
         self._lap("constraint", t0)
         return w, pw
