@@ -53,6 +53,8 @@ _RANGES = {
     "stabiliser_stretching": (0.0, None, True, False),
     "dt_gain": (1.0, None, True, False),
     "pinch_cells": (0.0, None, True, False),
+    # speed (issue 19): reuse of the implicit constraint's fluid response
+    "constraint_response_tol": (0.0, 1.0, True, False),
 }
 
 
@@ -119,6 +121,12 @@ class Params:
     but the second lets the marching-cubes area drift more (the discrete area it holds exactly is
     aliased on the grid) and leaves no case of the default sweep resolved, so no configuration
     sets it (docs/validation.md, "64³ with the area constraint").
+
+    ``constraint_response_tol``: the implicit area constraint of the stabilised step needs the
+    fluid's response w to the area gradient g (one more fluid solve); it is reused from the step
+    where it was solved while g and dt have changed since by at most this relative amount
+    (``‖g − g_ref‖/‖g_ref‖`` and ``|dt/dt_ref − 1|``), and solved afresh otherwise; 0 solves it
+    every step (:meth:`vesiflow.model.stepping.Stepper._constraint_response`).
     """
 
     Re: float = 0.01
@@ -154,6 +162,8 @@ class Params:
     pinch_cells: float = 1.0
     net_force: str = "removed"
     area_gradient: str = "shape"
+    # --- speed (issue 19): reuse of the implicit area constraint's fluid response ---
+    constraint_response_tol: float = 0.02
 
     def __post_init__(self):
         for f in fields(self):
