@@ -653,3 +653,32 @@ def test_bad_stabiliser(bad):
         F.FluidSolver(Grid(8), stabiliser=bad)
     with pytest.raises(ValueError, match="c5"):
         solver(Grid(8)).solve_helmholtz(np.zeros((9, 8, 8)), 1.0, 0, c5=-1.0)
+
+
+@pytest.mark.parametrize("above", [False, True])
+def test_periodic_shear_mode_selective_symbol(above):
+    """With the cuts of the scale-selective symbol above the mode (k_b³ > λ^{3/2}, k_s > λ^{1/2})
+    the stabilised step of u_x = sin(2π y) is the plain step, 1/(1 + dt λ/Re) per step; with them
+    below, the decay is 1/(1 + dt (λ + dt λ (s5 (λ^{3/2} − k_b³) + s3 (λ^{1/2} − k_s)))/Re)."""
+    n, Re = 16, 0.01
+    g = Grid(n)
+    s5, s3 = 1.5, 40.0
+    lam = 4.0 * math.sin(PI / n) ** 2 / g.spacing[1] ** 2
+    scale = 2.0 if above else 0.5                      # cuts at twice / half the mode's k
+    cut = (scale ** 3 * lam ** 1.5, scale * lam ** 0.5)   # k_b³ dt, k_s dt at dt = 1
+    u0 = sample_faces(g, lambda x, y, z: np.array([np.sin(2 * PI * y), 0 * x, 0 * x]), "periodic")
+    u = u0
+    for dt in (1e-5, 1e-3, 0.1):
+        s = F.FluidSolver(g, Re=Re, boundary="periodic", stabiliser=(s5, s3), threads=1,
+                          stabiliser_cut=(cut[0] * dt, cut[1] * dt))
+        u, p = s.step(u, None, dt)
+        damp = 0.0 if above else dt * lam * (s5 * (lam ** 1.5 - cut[0]) + s3 * (lam ** 0.5 - cut[1]))
+        u0 = tuple(c / (1.0 + dt * (lam + damp) / Re) for c in u0)
+        assert diff_faces(u, u0) < 1e-12
+        assert np.abs(p).max() < 1e-10
+
+
+@pytest.mark.parametrize("bad", [(-1.0, 0.0), (0.0, float("inf")), (1.0,), None])
+def test_bad_stabiliser_cut(bad):
+    with pytest.raises(ValueError, match="stabiliser_cut"):
+        F.FluidSolver(Grid(8), stabiliser_cut=bad)

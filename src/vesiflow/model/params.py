@@ -26,6 +26,8 @@ _CHOICES = {
     "net_force": ("removed", "kept"),
     "area_gradient": ("shape", "variational"),
     "filter_order": _FILTER_ORDERS,
+    # timeacc (issue 18)
+    "stabiliser_symbol": ("isotropic", "selective"),
 }
 
 # (lower, upper, lower_inclusive, upper_inclusive) for numeric fields; None = unbounded
@@ -53,6 +55,9 @@ _RANGES = {
     "stabiliser_stretching": (0.0, None, True, False),
     "dt_gain": (1.0, None, True, False),
     "pinch_cells": (0.0, None, True, False),
+    # timeacc (issue 18)
+    "stabiliser_margin": (0.0, 1.0, False, True),
+    "time_accuracy": (0.0, None, False, False),
 }
 
 
@@ -120,6 +125,19 @@ class Params:
     marching-cubes area drifts 4× more (−1.36 % against −0.33 % at t = 1.6, τ 0.6585 against
     0.6479 from 0.6436): the discrete area it holds exactly is aliased on the grid. In the
     default sweep (32³) it leaves no case resolved (marching-cubes area drift 1.7–6.1 %).
+
+    Time accuracy (issue 18; :mod:`vesiflow.model.stepping`): ``stabiliser_symbol``
+    ``"isotropic"`` (default: the term above at every wavenumber, which also slows the shape
+    scale by ``1 + dt (s5 k³ + s3 k)``) or ``"selective"`` (the same term less its value at the
+    cuts k_b, k_s below which the explicit step of that dt is stable, and zero there:
+    ``dt (s5 λ (λ^{3/2} − k_b³)₊ + s3 λ (λ^{1/2} − k_s)₊)``,
+    :func:`vesiflow.model.stepping.stabiliser_cut`); ``stabiliser_margin`` θ ∈ (0, 1] (default
+    0.5): the cuts are where dt reaches θ times the explicit limit of that wavenumber.
+    ``time_accuracy``: None (default; the step is the gain's) or a tolerance on ``dt · r``
+    with r the estimated shape-scale relaxation rate
+    (:func:`vesiflow.model.stepping.shape_rate`), which then also bounds the step. Every run
+    records what its stepping does to time scales in its attributes (``time_axis``,
+    ``time_shape_slowdown``, ``time_dt_shape_rate``; :func:`vesiflow.model.stepping.time_scale_attrs`).
     """
 
     Re: float = 0.01
@@ -155,6 +173,10 @@ class Params:
     pinch_cells: float = 1.0
     net_force: str = "removed"
     area_gradient: str = "shape"
+    # --- timeacc (issue 18): time accuracy of the stabilised scheme -----------------------
+    stabiliser_symbol: str = "isotropic"
+    stabiliser_margin: float = 0.5
+    time_accuracy: float | None = None
 
     def __post_init__(self):
         for f in fields(self):

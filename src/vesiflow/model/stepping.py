@@ -147,7 +147,8 @@ from vesiflow.numerics import (
 
 __all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
            "remove_resultant",
-           "membrane_force", "stabiliser_coefficients", "time_step_limits"]
+           "membrane_force", "shape_rate", "stabiliser_coefficients", "stabiliser_cut", "stabiliser_slowdown",
+           "time_scale_attrs", "time_step_limits"]
 
 #: Measured explicit stability constants (see the module docstring and bench/dt_limits.py).
 C_BENDING = 0.5
@@ -181,22 +182,73 @@ class State:
     extras: dict = field(default_factory=dict)
 
 
-def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0) -> dict:
+#: The l = 2 relaxation rate of a quasi-spherical vesicle of radius R with equal viscosities
+#: inside and out and no tension, in units of (α/Wc)/R³: (l+2)(l−1) l(l+1) / Z_l with
+#: Z_l = (2l+1)(2l²+2l−1)/(l(l+1)) (Milner & Safran 1987, Seifert 1999), 24/(55/6).
+SHAPE_RATE_L2 = 24.0 / (55.0 / 6.0)
+
+
+def shape_rate(params: Params, area: float) -> float:
+    """Estimated relaxation rate of the shape scale, ``SHAPE_RATE_L2 · (α/Wc) / R³`` with
+    ``R = √(area/4π)`` (the l = 2 mode of the quasi-sphere of that area, the slowest and
+    largest-scale membrane mode; ``bench/relaxation_rate.py`` measures it on the explicit
+    scheme)."""
+    radius = math.sqrt(area / (4.0 * math.pi))
+    return SHAPE_RATE_L2 * params.alpha / (params.Wc * radius ** 3)
+
+
+#: ``time_axis`` of :func:`time_scale_attrs` reads "physical" when the shape-scale slowdown is
+#: below this and ``dt · shape_rate`` below :data:`PHYSICAL_DT_RATE` (issue 18's 5 % on the rate)
+PHYSICAL_SLOWDOWN = 1.05
+PHYSICAL_DT_RATE = 0.1
+
+
+def time_scale_attrs(params: Params, area: float, dt: float) -> dict:
+    """What the time stepping does to the time scales of a run with membrane ``area`` and
+    (median) step ``dt``, as run attributes: the estimated shape-scale rate
+    (:func:`shape_rate`), ``dt`` times it (a first-order step makes a decay of rate r faster
+    by about ``dt r / 2``), the stabiliser's slowdown factor at k = 1/R
+    (:func:`stabiliser_slowdown`), the ``time_accuracy`` the step was chosen for, and
+    ``time_axis``: "physical" when both are within :data:`PHYSICAL_SLOWDOWN` and
+    :data:`PHYSICAL_DT_RATE`, otherwise a sentence saying it is not."""
+    rate = shape_rate(params, area)
+    radius = math.sqrt(area / (4.0 * math.pi))
+    slow = stabiliser_slowdown(params, dt, 1.0 / radius) if dt > 0 else 1.0
+    x = dt * rate
+    if slow <= PHYSICAL_SLOWDOWN and x <= PHYSICAL_DT_RATE:
+        axis = "physical"
+    else:
+        axis = (f"not physical: shape-scale transients slowed by the stabiliser x{slow:.3g}, dt*rate {x:.3g} "
+                "(equilibria only)")
+    return {"time_shape_rate": rate, "time_shape_radius": radius, "time_dt_median": dt,
+            "time_dt_shape_rate": x, "time_shape_slowdown": slow,
+            "time_accuracy": "none" if params.time_accuracy is None else params.time_accuracy,
+            "time_axis": axis}
+
+
+def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: float | None = None) -> dict:
     """The time-step limits (before ``dt_safety``).
 
     ``time_stepping="explicit"``: ``{"bending", "stretching", "cfl"}`` of the module docstring;
     ``"stabilised"``: ``{"stabilised", "cfl"}`` with ``stabilised = dt_gain · dt_bending``
     (the stabiliser lifts both membrane limits, see :func:`stabiliser_coefficients`).
+    With ``params.time_accuracy`` set and the membrane ``area`` given, also ``"accuracy"``:
+    ``time_accuracy / (dt_safety · shape_rate)``, so that the step taken satisfies
+    ``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`).
     """
+    extra = {}
+    if params.time_accuracy is not None and area is not None:
+        extra["accuracy"] = params.time_accuracy / (params.dt_safety * shape_rate(params, area))
     h = grid.dx
     bending = C_BENDING * h ** 3 * params.Wc / params.alpha
     cfl = params.cfl * h / max_speed if max_speed > 0 else math.inf
     if params.time_stepping == "stabilised":
-        return {"stabilised": params.dt_gain * bending, "cfl": cfl}
+        return {"stabilised": params.dt_gain * bending, "cfl": cfl, **extra}
     return {
         "bending": bending,
         "stretching": C_STRETCHING * h * params.We / params.lam if params.lam > 0 else math.inf,
         "cfl": cfl,
+        **extra,
     }
 
 
@@ -208,6 +260,39 @@ def stabiliser_coefficients(params: Params) -> tuple[float, float]:
         return 0.0, 0.0
     s3 = params.stabiliser_stretching * params.lam / params.We
     return params.stabiliser_bending * params.alpha / params.Wc, s3
+
+
+def stabiliser_cut(params: Params) -> tuple[float, float]:
+    """``(Cb, Cs)`` of the scale-selective symbol (``stabiliser_symbol="selective"``;
+    :class:`~vesiflow.numerics.fluid.FluidSolver` ``stabiliser_cut``): the stabilising term
+    damps a mode of wavenumber k only above the cuts ``k_b³ = Cb/dt`` (bending) and
+    ``k_s = Cs/dt`` (stretching), the wavenumbers up to which the explicit step of size dt is
+    stable with the margin θ = ``stabiliser_margin``.
+
+    Linearised, the explicit bending rate of a mode grows as q³ and stretching as q, and the
+    measured limits ``dt_bending``, ``dt_stretching`` (:func:`time_step_limits`) are those of
+    the grid's largest one-dimensional wavenumber ``q_h = 2/Δx``; a step dt > dt_bending is then
+    stable up to ``k_b³ = θ q_h³ dt_bending / dt``, i.e. ``Cb = 8 θ C_BENDING Wc/α``, and
+    ``Cs = 2 θ C_STRETCHING We/λ`` — both independent of the grid. ``(0, 0)`` for the
+    isotropic symbol and the explicit scheme."""
+    if params.time_stepping != "stabilised" or params.stabiliser_symbol != "selective":
+        return 0.0, 0.0
+    theta = params.stabiliser_margin
+    cs = 2.0 * theta * C_STRETCHING * params.We / params.lam if params.lam > 0 else 0.0
+    return 8.0 * theta * C_BENDING * params.Wc / params.alpha, cs
+
+
+def stabiliser_slowdown(params: Params, dt: float, k) -> np.ndarray | float:
+    """The factor by which the stabilising term multiplies the viscous resistance k² of a
+    velocity mode of wavenumber ``k`` (scalar or array) at the step ``dt``:
+    ``1 + dt s5 (k³ − k_b³)₊ + dt s3 (k − k_s)₊`` (:func:`stabiliser_coefficients`,
+    :func:`stabiliser_cut`; the cuts are 0 for the isotropic symbol, 1 for the explicit scheme).
+    At ``k = 1/R`` it is the slowdown of the shape scale that the run attributes record."""
+    s5, s3 = stabiliser_coefficients(params)
+    cb, cs = stabiliser_cut(params)
+    k = np.asarray(k, dtype=float)
+    out = 1.0 + dt * (s5 * np.maximum(k ** 3 - cb / dt, 0.0) + s3 * np.maximum(k - cs / dt, 0.0))
+    return float(out) if out.ndim == 0 else out
 
 
 # =====================================================================================
@@ -423,7 +508,8 @@ class Stepper:
         self.grid = grid
         self.params = params
         self.fluid = fluid.FluidSolver(grid, params.Re, boundary=params.boundary, threads=threads,
-                                       stabiliser=stabiliser_coefficients(params))
+                                       stabiliser=stabiliser_coefficients(params),
+                                       stabiliser_cut=stabiliser_cut(params))
         self.periodic = params.boundary == "periodic"
         self.reference_area = reference_area
         self.box = box
@@ -462,7 +548,8 @@ class Stepper:
     def stable_dt(self, state: State) -> float:
         """``dt_safety · min`` of the limits (:func:`time_step_limits`) at the current velocity."""
         speed = float(max(np.abs(c).max() for c in state.u))
-        return self.params.dt_safety * min(time_step_limits(self.grid, self.params, speed).values())
+        lim = time_step_limits(self.grid, self.params, speed, area=self.reference_area)
+        return self.params.dt_safety * min(lim.values())
 
     def dt_bound(self) -> float:
         """``dt_safety ·`` the membrane limit (explicit: ``min(dt_bending, dt_stretching)``;

@@ -406,16 +406,20 @@ def _scale_sep(a, lx, ly, lz, alpha, factor, o0, o1, o2):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def _scale_sep_stabilised(a, lx, ly, lz, alpha, c5, c3, factor, o0, o1, o2):
-    """``a[...] *= factor / (alpha + λ + λ^{3/2} (c3 + c5 λ))`` with ``λ = lx[i] + ly[j] + lz[k]``:
-    :func:`_scale_sep` with the stabilising multiplier of :class:`FluidSolver` (``c5``, ``c3``
-    already multiplied by dt)."""
+def _scale_sep_stabilised(a, lx, ly, lz, alpha, c5, c3, k3, k1, factor, o0, o1, o2):
+    """``a[...] *= factor / (alpha + λ + λ (c5 (λ^{3/2} − k3)₊ + c3 (λ^{1/2} − k1)₊))`` with
+    ``λ = lx[i] + ly[j] + lz[k]``: :func:`_scale_sep` with the stabilising multiplier of
+    :class:`FluidSolver` (``c5``, ``c3`` already multiplied by dt; ``k3`` = k_b³ and ``k1`` = k_s
+    the cuts of the scale-selective symbol, already divided by dt; ``k3 = k1 = 0``: the
+    isotropic symbol ``λ^{3/2} (c3 + c5 λ)``)."""
     for i in prange(lx.size):
         for j in range(ly.size):
             base = lx[i] + ly[j]
             for k in range(lz.size):
                 lam = base + lz[k]
-                a[o0 + i, o1 + j, o2 + k] *= factor / (alpha + lam + lam * np.sqrt(lam) * (c3 + c5 * lam))
+                root = np.sqrt(lam)
+                damp = c5 * max(lam * root - k3, 0.0) + c3 * max(root - k1, 0.0)
+                a[o0 + i, o1 + j, o2 + k] *= factor / (alpha + lam + lam * damp)
 
 
 @njit(parallel=True, cache=True)
@@ -612,6 +616,13 @@ class FluidSolver:
         Helmholtz transforms (same eigenvalues as ``−Δ_h``), so it costs nothing. It vanishes
         with the velocity, so steady states are unchanged. Default ``(0, 0)``: the paper's
         scheme, bit for bit.
+    stabiliser_cut : (Cb, Cs)
+        Cuts of the scale-selective symbol: the term becomes ``dt (s5 λ (λ^{3/2} − k_b³)₊ +
+        s3 λ (λ^{1/2} − k_s)₊) uⁿ⁺¹`` per mode of eigenvalue λ of ``−Δ_h`` with ``k_b³ = Cb/dt``
+        and ``k_s = Cs/dt``: no damping below the wavenumbers at which the explicit step is
+        stable, the isotropic symbol's growth above them
+        (:func:`vesiflow.model.stepping.stabiliser_coefficients`). Default ``(0, 0)``: the
+        isotropic symbol ``dt (s5 λ^{5/2} + s3 λ^{3/2})``.
     planner_effort : str
         FFTW planner flag, one of ``FFTW_ESTIMATE``, ``FFTW_MEASURE`` (default),
         ``FFTW_PATIENT``, ``FFTW_EXHAUSTIVE``.
@@ -633,9 +644,11 @@ class FluidSolver:
 
     def __init__(self, grid: Grid, Re: float = 0.01, boundary: str = "wall", threads: int | None = None,
                  *, rotational: bool = True, convection: bool = True, stabiliser=(0.0, 0.0),
+                 stabiliser_cut=(0.0, 0.0),
                  planner_effort: str = "FFTW_MEASURE", wisdom_file=None):
         self.grid = _check_grid(grid)
         self.stabiliser = stabiliser
+        self.stabiliser_cut = stabiliser_cut
         self.Re = Re
         self.boundary = _check_boundary(boundary)
         if threads is None:
@@ -679,6 +692,21 @@ class FluidSolver:
         except (TypeError, ValueError):
             raise ValueError(f"stabiliser must be a pair (s5, s3) of numbers >= 0, got {value!r}") from None
         self._stabiliser = (nonnegative_finite("stabiliser[0] (s5)", s5), nonnegative_finite("stabiliser[1] (s3)", s3))
+
+    @property
+    def stabiliser_cut(self) -> tuple:
+        """``(Cb, Cs)`` of the scale-selective stabiliser (see the class docstring), both finite,
+        ≥ 0; ``(0, 0)``: the isotropic symbol."""
+        return self._stabiliser_cut
+
+    @stabiliser_cut.setter
+    def stabiliser_cut(self, value) -> None:
+        try:
+            cb, cs = value
+        except (TypeError, ValueError):
+            raise ValueError(f"stabiliser_cut must be a pair (Cb, Cs) of numbers >= 0, got {value!r}") from None
+        self._stabiliser_cut = (nonnegative_finite("stabiliser_cut[0] (Cb)", cb),
+                                nonnegative_finite("stabiliser_cut[1] (Cs)", cs))
 
     @property
     def Re(self) -> float:
@@ -799,18 +827,18 @@ class FluidSolver:
         hat[0, 0, 0] = 0.0  # the zero mode (eigenvalue 0): zero-mean solution
         self.plans["poisson_inv"].execute()
 
-    def _helmholtz_inplace(self, alpha, c5=0.0, c3=0.0):
+    def _helmholtz_inplace(self, alpha, c5=0.0, c3=0.0, k3=0.0, k1=0.0):
         """Each velocity buffer ← ``(α − Δ_h + c5 (−Δ_h)^{5/2} + c3 (−Δ_h)^{3/2})⁻¹`` of itself
         (interior faces); ``c5 = c3 = 0`` is the plain Helmholtz solve."""
         if self.boundary == "wall":
             for a in range(3):
                 self.plans[f"helmholtz_fwd_{'xyz'[a]}"].execute()
-                self._scale(self._buf[a], self._eig[a], self._offsets[a], alpha, c5, c3)
+                self._scale(self._buf[a], self._eig[a], self._offsets[a], alpha, c5, c3, k3, k1)
                 self.plans[f"helmholtz_inv_{'xyz'[a]}"].execute()
         else:
             self.plans["helmholtz_fwd"].execute()
             for a in range(3):
-                self._scale(self._vhat[a], self._peig, (0, 0, 0), alpha, c5, c3)
+                self._scale(self._vhat[a], self._peig, (0, 0, 0), alpha, c5, c3, k3, k1)
             self.plans["helmholtz_inv"].execute()
 
     def solve_poisson(self, rhs) -> np.ndarray:
@@ -850,10 +878,10 @@ class FluidSolver:
         with self._numba_threads():
             return self._solve_helmholtz(rhs, alpha, component, c5, c3)
 
-    def _scale(self, arr, eig, offsets, alpha, c5, c3):
+    def _scale(self, arr, eig, offsets, alpha, c5, c3, k3=0.0, k1=0.0):
         """``arr`` (a transformed buffer) ← itself over the symbol of the Helmholtz operator."""
         if c5 != 0.0 or c3 != 0.0:
-            _scale_sep_stabilised(arr, *eig, alpha, c5, c3, 1.0 / self._norm, *offsets)
+            _scale_sep_stabilised(arr, *eig, alpha, c5, c3, k3, k1, 1.0 / self._norm, *offsets)
         else:
             _scale_sep(arr, *eig, alpha, 1.0 / self._norm, *offsets)
 
@@ -944,7 +972,8 @@ class FluidSolver:
         rot = 1.0 if self.rotational else 0.0
         timer = _Timer(timings)
         p_new = np.empty(self.shape)
-        self._stab_dt = (dt * self.stabiliser[0], dt * self.stabiliser[1])
+        self._stab_dt = (dt * self.stabiliser[0], dt * self.stabiliser[1],
+                         self.stabiliser_cut[0] / dt, self.stabiliser_cut[1] / dt)
         with self._numba_threads():
             self._step(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer)
         self.pressure = p_new

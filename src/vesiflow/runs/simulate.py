@@ -33,6 +33,7 @@ import xarray as xr
 
 from vesiflow.grid import Grid
 from vesiflow.model.params import Params
+from vesiflow.model import stepping
 from vesiflow.model.stepping import State, Stepper
 from vesiflow.runs import diagnostics
 from vesiflow.runs.io import grid_dataset, provenance
@@ -361,7 +362,11 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
     if saver is not None and not keep_checkpoint and Path(checkpoint).exists():
         os.unlink(checkpoint)
     log.info("finished at step %d, t = %.6g (%s)", state.step, state.t, reason)
-    return run_dataset(grid, params, diag, snaps, extra_attrs, reason)
+    ds = run_dataset(grid, params, diag, snaps, extra_attrs, reason)
+    dts = ds["dt"].values[np.isfinite(ds["dt"].values) & (ds["dt"].values > 0)] if "dt" in ds else []
+    ds.attrs.update(stepping.time_scale_attrs(params, stepper.reference_area,       # timeacc (issue 18)
+                                              float(np.median(dts)) if len(dts) else 0.0))
+    return ds
 
 
 def _loop(stepper, state, params, watchers, diag, flag, saver):

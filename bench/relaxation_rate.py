@@ -1,0 +1,173 @@
+"""Relaxation rate of a near-sphere: explicit reference against stabilised steps (issue 18).
+
+Case (the issue's): a prolate spheroid with semi-axes R/√1.06, R/√1.06, 1.06 R (R = 0.2, the
+volume of the sphere of radius R) at ``--n`` (32), the default sweep's model parameters
+(We = 1e-4, Wc = 0.3, α = λ = 1) but ``--re`` (1e-3), no area constraint, walls, u = 0 at t = 0.
+Observable: the quadrupole moment of the inside about its centroid,
+``Q = ∫ (1 − H_ε) (3 (z − z_c)² − |x − x_c|²) dx / ∫ (1 − H_ε) dx`` (H_ε the run's regularised
+Heaviside), sampled every step, fitted with ``A e^(−r t) + c`` on ``t ≥ --t-skip`` up to
+``--t-end``. Each run takes its own adaptive step (``Stepper.stable_dt``, as in production).
+
+Rows: the explicit scheme (the reference rate r_explicit; cached in ``--cache`` so that a
+second call does not redo it), then the stabilised scheme at each ``--gains`` for each
+``--symbols`` (``isotropic``: today's ``dt (s5 k⁵ + s3 k³)``; ``selective``: the scale-selective
+symbol of :func:`vesiflow.model.stepping.stabiliser_cut`) and each ``--accuracy`` (the
+``time_accuracy`` tolerance; ``none`` = the gain alone sets dt). Columns: the median dt, its
+ratio to the explicit step (dt_safety · the bending limit, the explicit run's own dt), the
+steps, the fitted rate and its ratio to r_explicit, the fit's rms residual relative to |A|, the
+symbol's slowdown factor at the shape scale k = 1/R (``shape_slowdown``) and the wall time.
+
+Usage: ``python bench/relaxation_rate.py [--n 32] [--re 1e-3] [--gains 20,100]
+[--symbols isotropic,selective] [--accuracy none,0.05] [--margin 0.5] [--t-end 4e-3]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+from scipy.optimize import curve_fit  # noqa: E402
+
+from vesiflow.grid import Grid  # noqa: E402
+from vesiflow.model import shapes, stepping  # noqa: E402
+from vesiflow.model.params import Params  # noqa: E402
+from vesiflow.numerics import regularization  # noqa: E402
+
+R = 0.2
+STRETCH = 1.06
+
+
+def quadrupole(phi, grid, params):
+    inside = 1.0 - regularization.heaviside(phi, grid, params.eps_cells * grid.dx, params.delta_form)
+    x, y, z = grid.mesh()
+    w = inside / inside.sum()
+    xc, yc, zc = (float(np.sum(w * c)) for c in (x, y, z))
+    dx, dy, dz = x - xc, y - yc, z - zc
+    return float(np.sum(w * (3 * dz * dz - (dx * dx + dy * dy + dz * dz))))
+
+
+def relax(grid, params, t_end, threads=None):
+    """Run the near-sphere to ``t_end``; returns the time and Q samples, the dts, the wall time."""
+    phi0 = shapes.ellipsoid(grid, R / math.sqrt(STRETCH), R / math.sqrt(STRETCH), STRETCH * R)
+    st = stepping.Stepper(grid, params, threads=threads)
+    state = st.initial_state(phi0)
+    ts, qs, dts = [0.0], [quadrupole(state.phi, grid, params)], []
+    t0 = time.perf_counter()
+    with np.errstate(over="raise", invalid="raise", divide="raise"):
+        while state.t < t_end * (1 - 1e-12):
+            dt = min(st.stable_dt(state), t_end - state.t)
+            new = st.step(state, dt)
+            dts.append(new.t - state.t)
+            state = new
+            ts.append(state.t)
+            qs.append(quadrupole(state.phi, grid, params))
+    return np.array(ts), np.array(qs), np.array(dts), time.perf_counter() - t0
+
+
+def fit_rate(t, q, t_skip, t_fit_end, r_guess):
+    m = (t >= t_skip) & (t <= t_fit_end * (1 + 1e-9))
+    t, q = t[m], q[m]
+
+    def model(tt, a, r, c):
+        return a * np.exp(-r * (tt - t[0])) + c
+
+    p0 = (q[0] - q[-1], r_guess, q[-1])
+    (a, r, c), _ = curve_fit(model, t, q, p0=p0, maxfev=20000)
+    resid = float(np.sqrt(np.mean((model(t, a, r, c) - q) ** 2)) / abs(a))
+    return float(r), resid
+
+
+def crossing_time(t, q, level):
+    """First time at which Q falls to ``level`` (linear interpolation between samples)."""
+    i = int(np.argmax(q <= level))
+    if q[i] > level:
+        return math.nan
+    return float(t[i - 1] + (t[i] - t[i - 1]) * (q[i - 1] - level) / (q[i - 1] - q[i]))
+
+
+def curve_error(t, q, te, qe):
+    """max over the run's samples of |Q − Q_explicit(t)| / Q_explicit(0)."""
+    return float(np.max(np.abs(q - np.interp(t, te, qe))) / abs(qe[0]))
+
+
+def shape_slowdown(params, dt):
+    """``1 + dt (s5 k (k³ − k_b³)₊ + s3 k (k − k_s)₊) / k`` … the symbol's factor on the viscous
+    resistance k² at k = 1/R: ``1 + dt s5 (k³ − k_b³)₊ + dt s3 (k − k_s)₊``."""
+    s5, s3 = stepping.stabiliser_coefficients(params)
+    cb, cs = stepping.stabiliser_cut(params)
+    k = 1.0 / R
+    return 1.0 + dt * (s5 * max(k ** 3 - cb / dt, 0.0) + s3 * max(k - cs / dt, 0.0))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=32)
+    ap.add_argument("--re", type=float, default=1e-3)
+    ap.add_argument("--gains", default="20,100")
+    ap.add_argument("--symbols", default="isotropic,selective")
+    ap.add_argument("--accuracy", default="none")
+    ap.add_argument("--margin", type=float, default=0.5)
+    ap.add_argument("--t-end", type=float, default=4e-3)
+    ap.add_argument("--t-skip", type=float, default=2e-4)
+    ap.add_argument("--t-fit-end", type=float, default=1.2e-3,
+                    help="end of the fit window (the explicit Q overshoots zero at t ~ 1.6e-3 and turns at 3e-3)")
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--cache", default=None, help="JSON file for the explicit reference (default: none)")
+    ap.add_argument("--dump", default=None, help="npz file for every run's (t, Q) series")
+    a = ap.parse_args(argv)
+    grid = Grid(a.n)
+    base = dict(Re=a.re, We=1e-4, Wc=0.3, area_constraint=0.0, checkpoint_every_seconds=None)
+    key = f"n{a.n}-re{a.re:g}-t{a.t_end:g}"
+    cache = json.loads(Path(a.cache).read_text()) if a.cache and Path(a.cache).exists() else {}
+    if key in cache:
+        ref = cache[key]
+        t, q = np.array(ref["t"]), np.array(ref["q"])
+        dt_e, wall_e = ref["dt"], ref["wall"]
+    else:
+        t, q, dts, wall_e = relax(grid, Params(**base), a.t_end, a.threads)
+        dt_e = float(np.median(dts))
+        if a.cache:
+            cache[key] = {"t": t.tolist(), "q": q.tolist(), "dt": dt_e, "wall": wall_e}
+            Path(a.cache).write_text(json.dumps(cache))
+    r_e, res_e = fit_rate(t, q, a.t_skip, a.t_fit_end, 1e3)
+    level = q[0] / math.e
+    tc_e = crossing_time(t, q, level)
+    series = {"explicit_t": t, "explicit_q": q}
+    print(f"N = {a.n}, Re = {a.re:g}, t_end = {a.t_end:g}, fit on {a.t_skip:g} <= t <= {a.t_fit_end:g}, "
+          f"margin {a.margin}; t_1/e: Q falls to Q(0)/e; curve_err: max |Q - Q_explicit| / Q_explicit(0)")
+    head = (f"{'scheme':<11}{'symbol':<11}{'accuracy':>9}{'gain':>7}{'dt':>10}{'dt/dt_expl':>11}{'steps':>7}"
+            f"{'rate':>9}{'rate/expl':>10}{'fit_rms':>9}{'t1e/t1e':>9}{'curve_err':>10}{'slowdown':>9}{'wall_s':>8}")
+    print(head)
+    print(f"{'explicit':<11}{'-':<11}{'-':>9}{'-':>7}{dt_e:>10.3e}{1.0:>11.1f}{len(t) - 1:>7d}"
+          f"{r_e:>9.1f}{1.0:>10.4f}{res_e:>9.1e}{1.0:>9.4f}{0.0:>10.4f}{1.0:>9.3f}{wall_e:>8.1f}", flush=True)
+    for sym in a.symbols.split(","):
+        for acc in a.accuracy.split(","):
+            for g in (float(x) for x in a.gains.split(",")):
+                p = Params(time_stepping="stabilised", dt_gain=g, stabiliser_symbol=sym,
+                           stabiliser_margin=a.margin, time_accuracy=None if acc == "none" else float(acc), **base)
+                try:
+                    ts, qs, dts, wall = relax(grid, p, a.t_end, a.threads)
+                except FloatingPointError as err:
+                    print(f"{'stabilised':<11}{sym:<11}{acc:>9}{g:>7g}  blew up ({err})", flush=True)
+                    continue
+                dt = float(np.median(dts))
+                series[f"{sym}_{acc}_{g:g}_t"], series[f"{sym}_{acc}_{g:g}_q"] = ts, qs
+                if a.dump:
+                    np.savez(a.dump, **series)
+                r, res = fit_rate(ts, qs, a.t_skip, a.t_fit_end, r_e)
+                tc = tc_e / crossing_time(ts, qs, level)
+                err = curve_error(ts, qs, t, q)
+                print(f"{'stabilised':<11}{sym:<11}{acc:>9}{g:>7g}{dt:>10.3e}{dt / dt_e:>11.1f}{len(ts) - 1:>7d}"
+                      f"{r:>9.1f}{r / r_e:>10.4f}{res:>9.1e}{tc:>9.4f}{err:>10.4f}{shape_slowdown(p, dt):>9.3f}"
+                      f"{wall:>8.1f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
