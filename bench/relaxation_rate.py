@@ -18,7 +18,7 @@ steps, the fitted rate and its ratio to r_explicit, the fit's rms residual relat
 symbol's slowdown factor at the shape scale k = 1/R (``shape_slowdown``) and the wall time.
 
 Usage: ``python bench/relaxation_rate.py [--n 32] [--re 1e-3] [--gains 20,100]
-[--symbols isotropic,selective] [--accuracy none,0.05] [--margin 0.5] [--t-end 4e-3]``
+[--symbols isotropic,selective] [--accuracy none,0.05] [--margin 0.25] [--t-end 4e-3]``
 """
 
 from __future__ import annotations
@@ -74,6 +74,8 @@ def relax(grid, params, t_end, threads=None):
 def fit_rate(t, q, t_skip, t_fit_end, r_guess):
     m = (t >= t_skip) & (t <= t_fit_end * (1 + 1e-9))
     t, q = t[m], q[m]
+    if t.size < 4:
+        return math.nan, math.nan
 
     def model(tt, a, r, c):
         return a * np.exp(-r * (tt - t[0])) + c
@@ -113,25 +115,27 @@ def main(argv=None):
     ap.add_argument("--gains", default="20,100")
     ap.add_argument("--symbols", default="isotropic,selective")
     ap.add_argument("--accuracy", default="none")
-    ap.add_argument("--margin", type=float, default=0.5)
+    ap.add_argument("--margin", type=float, default=Params().stabiliser_margin)
     ap.add_argument("--t-end", type=float, default=4e-3)
     ap.add_argument("--t-skip", type=float, default=2e-4)
     ap.add_argument("--t-fit-end", type=float, default=1.2e-3,
                     help="end of the fit window (the explicit Q overshoots zero at t ~ 1.6e-3 and turns at 3e-3)")
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--explicit-safety", type=float, default=0.5,
+                    help="dt_safety of the explicit reference (0.5: the production step)")
     ap.add_argument("--cache", default=None, help="JSON file for the explicit reference (default: none)")
     ap.add_argument("--dump", default=None, help="npz file for every run's (t, Q) series")
     a = ap.parse_args(argv)
     grid = Grid(a.n)
     base = dict(Re=a.re, We=1e-4, Wc=0.3, area_constraint=0.0, checkpoint_every_seconds=None)
-    key = f"n{a.n}-re{a.re:g}-t{a.t_end:g}"
+    key = f"n{a.n}-re{a.re:g}-t{a.t_end:g}" + ("" if a.explicit_safety == 0.5 else f"-s{a.explicit_safety:g}")
     cache = json.loads(Path(a.cache).read_text()) if a.cache and Path(a.cache).exists() else {}
     if key in cache:
         ref = cache[key]
         t, q = np.array(ref["t"]), np.array(ref["q"])
         dt_e, wall_e = ref["dt"], ref["wall"]
     else:
-        t, q, dts, wall_e = relax(grid, Params(**base), a.t_end, a.threads)
+        t, q, dts, wall_e = relax(grid, Params(dt_safety=a.explicit_safety, **base), a.t_end, a.threads)
         dt_e = float(np.median(dts))
         if a.cache:
             cache[key] = {"t": t.tolist(), "q": q.tolist(), "dt": dt_e, "wall": wall_e}

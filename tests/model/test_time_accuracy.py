@@ -42,9 +42,11 @@ def test_selective_symbol_is_zero_below_the_cuts_and_isotropic_minus_a_constant_
 def test_selective_cut_does_not_depend_on_the_grid_and_scales_with_the_margin():
     a, b = stepping.stabiliser_cut(_params()), stepping.stabiliser_cut(_params(stabiliser_margin=0.25))
     p = _params()
-    assert a == pytest.approx((8 * 0.5 * stepping.C_BENDING * p.Wc / p.alpha,
-                               2 * 0.5 * stepping.C_STRETCHING * p.We / p.lam))
-    assert b == pytest.approx((a[0] / 2, a[1] / 2))
+    assert a == pytest.approx((8 * 0.25 * stepping.C_BENDING * p.Wc / p.alpha,
+                               2 * 0.25 * stepping.C_STRETCHING * p.We / p.lam))
+    assert b == pytest.approx(a)
+    c = stepping.stabiliser_cut(_params(stabiliser_margin=0.5))
+    assert c == pytest.approx((2 * a[0], 2 * a[1]))
     assert stepping.stabiliser_cut(Params(time_stepping="stabilised")) == (0.0, 0.0)
     assert stepping.stabiliser_cut(Params(stabiliser_symbol="selective")) == (0.0, 0.0)   # explicit
 
@@ -55,8 +57,8 @@ def test_selective_symbol_keeps_the_linearised_modes_stable(n, gain):
     """Linearised model of the derivation (stepping.stabiliser_cut): explicit rates
     r_b(k) = (2/dt_bending) (k/q_h)³ and r_s(k) = (2/dt_stretching) (k/q_h) with q_h = 2/Δx (the
     measured limits bind at the grid's largest 1-D wavenumber). Explicit Euler is stable while
-    dt r/slowdown < 2; with the margin θ = 0.5 each family stays ≤ 2θ up to the cut and below
-    2θ/σ' above it (σ'_b = s5 Cb = 0.6, σ'_s = s3 Cs = 3), for every k of the grid."""
+    dt r/slowdown < 2; with the margin θ each family stays ≤ 2θ up to the cut and below 2θ/σ'
+    above it (σ'_b = s5 Cb = 1.2 θ, σ'_s = s3 Cs = 6 θ: 2θ/σ'_b = 1.67), for every k of the grid."""
     p = _params()
     grid = Grid(n)
     h = grid.dx
@@ -67,7 +69,7 @@ def test_selective_symbol_keeps_the_linearised_modes_stable(n, gain):
     qh = 2.0 / h
     for limit, power in ((lim["bending"], 3), (lim["stretching"], 1)):
         amp = dt * (2.0 / limit) * (k / qh) ** power / slow
-        assert amp.max() < 2.0 * p.stabiliser_margin / 0.6 + 1e-12
+        assert amp.max() < 2.0 / 1.2 + 1e-12
         assert amp.max() < 2.0
     if dt <= p.stabiliser_margin * min(lim["bending"], lim["stretching"]) * (1 + 1e-12):
         assert np.all(slow[k <= qh] == 1.0)     # where the explicit step is stable with the margin: untouched
@@ -77,13 +79,16 @@ def test_selective_symbol_keeps_the_linearised_modes_stable(n, gain):
 
 def test_isotropic_symbol_slows_the_shape_scale_as_the_issue_says():
     """The default sweep at 32³ (dt = 2.29e-4): 1 + dt (s5 k³ + s3 k) at k = 1/R = 5 is 2.17
-    (the stretching term 1.14 of it); the selective symbol leaves k = 5 alone (cuts 14.4, 26.2)."""
+    (the stretching term 1.14 of it); the selective symbol leaves k = 5 alone (cuts k_b = 10.9,
+    k_s = 6.55 at the default margin 0.25)."""
     grid = Grid(32)
     iso = Params(time_stepping="stabilised")
     dt = iso.dt_safety * stepping.time_step_limits(grid, iso)["stabilised"]
     assert dt == pytest.approx(2.289e-4, rel=1e-3)
     assert stepping.stabiliser_slowdown(iso, dt, 5.0) == pytest.approx(1 + dt * (125 + 5000), rel=1e-12)
     assert stepping.stabiliser_slowdown(_params(), dt, 5.0) == 1.0
+    cb, cs = stepping.stabiliser_cut(_params())
+    assert ((cb / dt) ** (1 / 3), cs / dt) == pytest.approx((10.94, 6.554), rel=1e-3)
     assert stepping.stabiliser_slowdown(Params(), dt, 5.0) == 1.0
 
 
@@ -104,3 +109,99 @@ def test_shape_rate_and_the_accuracy_limit():
 def test_bad_time_accuracy_params_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         Params(**{field: value})
+
+
+# ----------------------------------------------------------------------------- transients
+def _quadrupole(phi, grid, params):
+    """Q = ⟨3 (z − z_c)² − |x − x_c|²⟩ over the inside (weight 1 − H_ε), as bench/relaxation_rate.py."""
+    from vesiflow.numerics import regularization
+
+    inside = 1.0 - regularization.heaviside(phi, grid, params.eps_cells * grid.dx, params.delta_form)
+    x, y, z = grid.mesh()
+    w = inside / inside.sum()
+    xc, yc, zc = (float(np.sum(w * c)) for c in (x, y, z))
+    return float(np.sum(w * (3 * (z - zc) ** 2 - ((x - xc) ** 2 + (y - yc) ** 2 + (z - zc) ** 2))))
+
+
+def _relax(n, params, t_end):
+    """Q(t) of the issue's near-sphere (semi-axes R/√1.06, R/√1.06, 1.06 R, R = 0.2)."""
+    from vesiflow.model import shapes
+
+    grid = Grid(n)
+    r, s = 0.2, 1.06
+    st = stepping.Stepper(grid, params, threads=1)
+    state = st.initial_state(shapes.ellipsoid(grid, r / math.sqrt(s), r / math.sqrt(s), s * r))
+    ts, qs = [0.0], [_quadrupole(state.phi, grid, params)]
+    while state.t < t_end * (1 - 1e-12):
+        state = st.step(state, min(st.stable_dt(state), t_end - state.t))
+        ts.append(state.t)
+        qs.append(_quadrupole(state.phi, grid, params))
+    return np.array(ts), np.array(qs)
+
+
+def _t_over_e(t, q):
+    i = int(np.argmax(q <= q[0] / math.e))
+    assert q[i] <= q[0] / math.e, "Q never fell to Q(0)/e"
+    return t[i - 1] + (t[i] - t[i - 1]) * (q[i - 1] - q[0] / math.e) / (q[i - 1] - q[i])
+
+
+def _compare(n, t_end, gains):
+    model = dict(Re=1e-3, We=1e-4, Wc=0.3, area_constraint=0.0)
+    te, qe = _relax(n, Params(**model), t_end)
+    out = {}
+    for sym in ("isotropic", "selective"):
+        for g in gains:
+            t, q = _relax(n, Params(time_stepping="stabilised", stabiliser_symbol=sym, dt_gain=g, **model), t_end)
+            err = float(np.max(np.abs(q - np.interp(t, te, qe))) / qe[0])
+            rate = _t_over_e(te, qe) / _t_over_e(t, q) if sym == "selective" else math.nan
+            out[sym, g] = (rate, err)
+    return out
+
+
+def test_selective_transient_follows_the_explicit_one_n24():
+    """The issue's near-sphere at 24³, Re = 1e-3, to t = 1.5e-3 (Q falls to Q(0)/e at t ≈ 6e-4),
+    dt 20× the explicit step (14 steps against 277). Measured (bench/relaxation_rate.py --n 24
+    --t-end 1.5e-3): max |Q − Q_explicit| / Q(0) 0.068 selective against 0.31 isotropic; the
+    selective rate (1/t_1/e) 0.967 of the explicit one."""
+    (rate_s, err_s), (_, err_i) = (_compare(24, 1.5e-3, (20.0,))[k] for k in (("selective", 20.0),
+                                                                              ("isotropic", 20.0)))
+    assert err_s < 0.08
+    assert err_i > 3 * err_s
+    assert abs(rate_s - 1.0) < 0.05
+
+
+@pytest.mark.slow
+def test_selective_transient_follows_the_explicit_one_n32():
+    """32³ to t = 4e-3 (1748 explicit steps): measured 1/t_1/e ratios 0.929 (gain 5) and 0.918
+    (gain 20) selective against 0.784 and 0.542 isotropic (bench/relaxation_rate.py --margin
+    0.25); curve errors 0.124, 0.189 against 0.172, 0.303."""
+    res = _compare(32, 4e-3, (5.0, 20.0))
+    for g in (5.0, 20.0):
+        rate_s, err_s = res["selective", g]
+        rate_i, err_i = res["isotropic", g]
+        assert 0.9 < rate_s < 1.0
+        assert abs(1 - rate_i) > 2.5 * abs(1 - rate_s)
+        assert err_s < err_i
+
+
+def test_run_attributes_say_what_the_stepping_does_to_time(tmp_path):
+    from vesiflow.model import shapes
+    from vesiflow.runs.simulate import simulate
+
+    grid = Grid(16)
+    with pytest.warns(UserWarning, match="thinnest part"):      # 5.4 cells across at 16³
+        phi = shapes.family("prolate", grid, 0.95, R0=0.2)
+    base = dict(max_steps=3, checkpoint_every_seconds=None, diagnostics_every=1)
+    iso = simulate(phi, grid, Params(time_stepping="stabilised", **base), threads=1)
+    sel = simulate(phi, grid, Params(time_stepping="stabilised", stabiliser_symbol="selective",
+                                     time_accuracy=0.05, **base), threads=1)
+    exp = simulate(phi, grid, Params(**base), threads=1)
+    r = iso.attrs["time_shape_radius"]
+    assert r == pytest.approx(0.2, rel=0.05)
+    dt = iso.attrs["time_dt_median"]
+    assert iso.attrs["time_shape_slowdown"] == pytest.approx(
+        stepping.stabiliser_slowdown(Params(time_stepping="stabilised"), dt, 1 / r))
+    assert iso.attrs["time_shape_slowdown"] > 1.05 and iso.attrs["time_axis"].startswith("not physical")
+    assert sel.attrs["time_dt_shape_rate"] == pytest.approx(0.05, rel=1e-6)      # the accuracy limit chose dt
+    assert sel.attrs["time_accuracy"] == 0.05 and sel.attrs["time_axis"] == "physical"
+    assert exp.attrs["time_shape_slowdown"] == 1.0 and exp.attrs["time_axis"] == "physical"

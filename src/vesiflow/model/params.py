@@ -175,7 +175,7 @@ class Params:
     area_gradient: str = "shape"
     # --- timeacc (issue 18): time accuracy of the stabilised scheme -----------------------
     stabiliser_symbol: str = "isotropic"
-    stabiliser_margin: float = 0.5
+    stabiliser_margin: float = 0.25
     time_accuracy: float | None = None
 
     def __post_init__(self):
