@@ -205,3 +205,25 @@ def test_run_attributes_say_what_the_stepping_does_to_time(tmp_path):
     assert sel.attrs["time_dt_shape_rate"] == pytest.approx(0.05, rel=1e-6)      # the accuracy limit chose dt
     assert sel.attrs["time_accuracy"] == 0.05 and sel.attrs["time_axis"] == "physical"
     assert exp.attrs["time_shape_slowdown"] == 1.0 and exp.attrs["time_axis"] == "physical"
+    assert exp.attrs["time_shape_mobility"] == 1.0
+    assert iso.attrs["time_shape_mobility"] < sel.attrs["time_shape_mobility"] < 1.0
+
+
+def test_shape_mobility_model():
+    """The sheet model of stepping.shape_mobility: 1 for the explicit scheme and at dt → 0,
+    decreasing with dt, the selective symbol's above the isotropic one's, and both closer to 1
+    on a finer grid at the same gain (the cuts move out with q_h = 2/Δx)."""
+    iso, sel = Params(time_stepping="stabilised"), _params()
+    prev = {}
+    for n in (32, 64):
+        g = Grid(n)
+        dt_e = 0.5 * stepping.time_step_limits(g, Params())["bending"]
+        assert stepping.shape_mobility(Params(), g, 100 * dt_e, 0.2) == 1.0
+        assert stepping.shape_mobility(iso, g, 1e-12, 0.2) == pytest.approx(1.0, abs=1e-6)
+        m_i = [stepping.shape_mobility(iso, g, gain * dt_e, 0.2) for gain in (1, 5, 20, 100)]
+        m_s = [stepping.shape_mobility(sel, g, gain * dt_e, 0.2) for gain in (1, 5, 20, 100)]
+        assert np.all(np.diff(m_i) < 0) and np.all(np.diff(m_s) < 0)
+        assert np.all(np.array(m_s) > np.array(m_i))
+        if prev:
+            assert np.all(np.array(m_i) > prev["iso"]) and np.all(np.array(m_s) > prev["sel"])
+        prev = {"iso": np.array(m_i), "sel": np.array(m_s)}

@@ -90,6 +90,20 @@ hands to the box geometry) the median meets it in the machine's quiet spells: 22
 (median of 40–60 steps; least step 19.5 ms), 33–43 ms in its slow ones. The filter of ``filter_order`` adds
 1.6–2.5 ms per field (φ, r0) at 64³.
 
+Time accuracy of the stabilised scheme (issue 18)
+-------------------------------------------------
+The isotropic symbol damps every velocity mode, the shape scale's included. With
+``stabiliser_symbol="selective"`` the term is ``dt (s5 λ (λ^{3/2} − k_b³)₊ + s3 λ (λ^{1/2} − k_s)₊)``:
+zero below the wavenumbers k_b, k_s up to which the explicit step of that dt is stable with the
+margin θ = ``stabiliser_margin`` (linearised: the bending rate grows as q³, stretching as q, and
+the measured limits bind at q_h = 2/Δx, so ``k_b³ = θ q_h³ dt_bending/dt``, ``k_s = θ q_h
+dt_stretching/dt``, :func:`stabiliser_cut`), the isotropic symbol less a constant above. A
+membrane mode's velocity field is not at one wavenumber, though: the force spread over the δ_ε
+band drives volume modes up to the grid scale, and damping those still slows the shape
+(``bench/relaxation_rate.py``; docs/validation.md). ``time_accuracy`` bounds the step by
+``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`, the quasi-sphere's l = 2 rate), and
+every run records :func:`time_scale_attrs`.
+
 Time-step limits (explicit membrane forces)
 -------------------------------------------
 ``dt = dt_safety · min(dt_bending, dt_stretching, dt_cfl)`` with
@@ -148,7 +162,7 @@ from vesiflow.numerics import (
 __all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
            "remove_resultant",
            "membrane_force", "shape_rate", "stabiliser_coefficients", "stabiliser_cut", "stabiliser_slowdown",
-           "time_scale_attrs", "time_step_limits"]
+           "shape_mobility", "time_scale_attrs", "time_step_limits"]
 
 #: Measured explicit stability constants (see the module docstring and bench/dt_limits.py).
 C_BENDING = 0.5
@@ -197,31 +211,56 @@ def shape_rate(params: Params, area: float) -> float:
     return SHAPE_RATE_L2 * params.alpha / (params.Wc * radius ** 3)
 
 
-#: ``time_axis`` of :func:`time_scale_attrs` reads "physical" when the shape-scale slowdown is
-#: below this and ``dt · shape_rate`` below :data:`PHYSICAL_DT_RATE` (issue 18's 5 % on the rate)
-PHYSICAL_SLOWDOWN = 1.05
+#: ``time_axis`` of :func:`time_scale_attrs` reads "physical" when the estimated shape-mode
+#: mobility (:func:`shape_mobility`) is above this and ``dt · shape_rate`` below
+#: :data:`PHYSICAL_DT_RATE` (issue 18's 5 % on the rate)
+PHYSICAL_MOBILITY = 0.95
 PHYSICAL_DT_RATE = 0.1
 
 
-def time_scale_attrs(params: Params, area: float, dt: float) -> dict:
+def shape_mobility(params: Params, grid: Grid, dt: float, radius: float) -> float:
+    """Estimated factor on the velocity of the shape mode from the stabiliser (1: none).
+
+    Model: a flat membrane mode of wavenumber q = 2/R (the l = 2 mode of the quasi-sphere of
+    radius R) driven by a force spread over the δ_ε band (the cosine kernel of half-width
+    ε = ``eps_cells`` Δx) excites the volume modes (q, k_z), k_z = πj (j = 1 … N−1, the walled
+    box's sine modes), with the weight |δ̂(k_z)|² / λ (λ the eigenvalue of −Δ_h); each is slowed
+    by :func:`stabiliser_slowdown` at √λ. Returns ``Σ w / slowdown / Σ w``. Compared with the
+    rates that ``bench/relaxation_rate.py`` measures in docs/validation.md (close for the
+    isotropic symbol; it leaves out the modes oblique to the grid)."""
+    if dt <= 0 or params.time_stepping != "stabilised":
+        return 1.0
+    n, h = grid.shape[2], grid.spacing[2]
+    kz = math.pi * np.arange(1, n) / (n * h)
+    lam = (2.0 / h * math.sin(2.0 / radius * h / 2)) ** 2 + (2.0 / h * np.sin(kz * h / 2)) ** 2
+    x = kz * params.eps_cells * h / math.pi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ft = np.where(np.abs(np.abs(x) - 1.0) < 1e-9, 0.5, np.sinc(x) / (1.0 - x * x))
+    w = ft * ft / lam
+    return float(np.sum(w / stabiliser_slowdown(params, dt, np.sqrt(lam))) / np.sum(w))
+
+
+def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict:
     """What the time stepping does to the time scales of a run with membrane ``area`` and
     (median) step ``dt``, as run attributes: the estimated shape-scale rate
     (:func:`shape_rate`), ``dt`` times it (a first-order step makes a decay of rate r faster
     by about ``dt r / 2``), the stabiliser's slowdown factor at k = 1/R
-    (:func:`stabiliser_slowdown`), the ``time_accuracy`` the step was chosen for, and
-    ``time_axis``: "physical" when both are within :data:`PHYSICAL_SLOWDOWN` and
-    :data:`PHYSICAL_DT_RATE`, otherwise a sentence saying it is not."""
+    (:func:`stabiliser_slowdown`), the estimated mobility of the shape mode
+    (:func:`shape_mobility`), the ``time_accuracy`` the step was chosen for, and
+    ``time_axis``: "physical" when the mobility is above :data:`PHYSICAL_MOBILITY` and
+    ``dt · rate`` below :data:`PHYSICAL_DT_RATE`, otherwise a sentence saying it is not."""
     rate = shape_rate(params, area)
     radius = math.sqrt(area / (4.0 * math.pi))
     slow = stabiliser_slowdown(params, dt, 1.0 / radius) if dt > 0 else 1.0
+    mob = shape_mobility(params, grid, dt, radius)
     x = dt * rate
-    if slow <= PHYSICAL_SLOWDOWN and x <= PHYSICAL_DT_RATE:
+    if mob >= PHYSICAL_MOBILITY and x <= PHYSICAL_DT_RATE:
         axis = "physical"
     else:
-        axis = (f"not physical: shape-scale transients slowed by the stabiliser x{slow:.3g}, dt*rate {x:.3g} "
-                "(equilibria only)")
+        axis = (f"not physical: the shape relaxes about {1 / mob:.3g}x slower than the explicit scheme's "
+                f"(estimated), dt*rate {x:.3g}; equilibria only")
     return {"time_shape_rate": rate, "time_shape_radius": radius, "time_dt_median": dt,
-            "time_dt_shape_rate": x, "time_shape_slowdown": slow,
+            "time_dt_shape_rate": x, "time_shape_slowdown": slow, "time_shape_mobility": mob,
             "time_accuracy": "none" if params.time_accuracy is None else params.time_accuracy,
             "time_axis": axis}
 

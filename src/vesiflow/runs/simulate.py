@@ -364,7 +364,7 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
     log.info("finished at step %d, t = %.6g (%s)", state.step, state.t, reason)
     ds = run_dataset(grid, params, diag, snaps, extra_attrs, reason)
     dts = ds["dt"].values[np.isfinite(ds["dt"].values) & (ds["dt"].values > 0)] if "dt" in ds else []
-    ds.attrs.update(stepping.time_scale_attrs(params, stepper.reference_area,       # timeacc (issue 18)
+    ds.attrs.update(stepping.time_scale_attrs(params, grid, stepper.reference_area,       # timeacc (issue 18)
                                               float(np.median(dts)) if len(dts) else 0.0))
     return ds
 
