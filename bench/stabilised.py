@@ -23,7 +23,7 @@ paper's parameters (no area constraint), stabilised with ``--gain`` (1000) to ``
 ``--kappa K`` adds the global area constraint and ``--area-gradient variational`` takes its
 exact discrete gradient (README, "Known limits": the m = 2 rim mode at 64³ with κ = 1e6).
 
-Usage: ``python bench/stabilised.py [--quick] [--n N] [--t-end T] [--gain G]``,
+Usage: ``python bench/stabilised.py [--quick] [--n N] [--t-end T] [--gain G] [--symbol selective]``,
 ``python bench/stabilised.py --paper-ellipsoid [--n 64] [--gain 1000] [--kappa 1e6] [--area-gradient variational]``.
 """
 
@@ -70,16 +70,17 @@ def run(grid, phi0, **params):
     }
 
 
-def compare(n, t_end, gain):
+def compare(n, t_end, gain, symbol="isotropic"):
     grid = Grid(n)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")        # the thin-shape warning at 24³
         phi0 = shapes.prolate(grid, 0.9, R0=0.2)
     common = dict(t_end=t_end, area_constraint=KAPPA)
     rows = {"explicit": run(grid, phi0, **common),
-            "stabilised": run(grid, phi0, time_stepping="stabilised", dt_gain=gain, **common)}
+            "stabilised": run(grid, phi0, time_stepping="stabilised", dt_gain=gain, stabiliser_symbol=symbol,
+                              **common)}
     print(f"prolate tau=0.9 R0=0.2, N={n}, t_end={t_end:g}, kappa={KAPPA:g}, paper Re/We/Wc; "
-          f"stabilised dt_gain={gain:g}")
+          f"stabilised dt_gain={gain:g}, stabiliser_symbol={symbol}")
     print(f"{'scheme':11s} {'steps':>6s} {'median dt':>10s} {'wall s':>7s} {'e end':>9s} {'tau end':>9s} "
           f"{'area drift':>11s} {'vol drift':>10s} {'max dE/E':>9s} | {'t(E min)':>9s} {'e':>9s} {'tau':>9s}")
     for name, r in rows.items():
@@ -134,6 +135,7 @@ def main(argv=None):
     ap.add_argument("--every", type=int, default=50, help="diagnostics_every")
     ap.add_argument("--kappa", type=float, default=0.0, help="--paper-ellipsoid: Params.area_constraint")
     ap.add_argument("--area-gradient", default="shape", help="--paper-ellipsoid: Params.area_gradient")
+    ap.add_argument("--symbol", default="isotropic", help="comparison: Params.stabiliser_symbol (issue 18)")
     a = ap.parse_args(argv)
     if a.paper_ellipsoid:
         paper_ellipsoid(a.n or 64, a.t_end or 4.5, a.gain or 1000.0, a.threads, a.filter_order, a.filter_time,
@@ -141,7 +143,7 @@ def main(argv=None):
         return
     n = a.n or (24 if a.quick else 32)
     t_end = a.t_end or (0.006 if a.quick else 0.008)
-    compare(n, t_end, a.gain or Params().dt_gain)
+    compare(n, t_end, a.gain or Params().dt_gain, a.symbol)
 
 
 if __name__ == "__main__":
