@@ -621,7 +621,7 @@ class FluidSolver:
         s3 λ (λ^{1/2} − k_s)₊) uⁿ⁺¹`` per mode of eigenvalue λ of ``−Δ_h`` with ``k_b³ = Cb/dt``
         and ``k_s = Cs/dt``: no damping below the wavenumbers at which the explicit step is
         stable, the isotropic symbol's growth above them
-        (:func:`vesiflow.model.stepping.stabiliser_coefficients`). Default ``(0, 0)``: the
+        (:func:`vesiflow.model.stepping.stabiliser_cut`). Default ``(0, 0)``: the
         isotropic symbol ``dt (s5 λ^{5/2} + s3 λ^{3/2})``.
     planner_effort : str
         FFTW planner flag, one of ``FFTW_ESTIMATE``, ``FFTW_MEASURE`` (default),

@@ -32,8 +32,8 @@ import numpy as np
 import xarray as xr
 
 from vesiflow.grid import Grid
-from vesiflow.model.params import Params
 from vesiflow.model import stepping
+from vesiflow.model.params import Params
 from vesiflow.model.stepping import State, Stepper
 from vesiflow.runs import diagnostics
 from vesiflow.runs.io import grid_dataset, provenance
