@@ -140,8 +140,10 @@ def _relax(n, params, t_end):
 
 
 def _t_over_e(t, q):
+    """The time at which Q falls to Q(0)/e (nan if it never does)."""
     i = int(np.argmax(q <= q[0] / math.e))
-    assert q[i] <= q[0] / math.e, "Q never fell to Q(0)/e"
+    if q[i] > q[0] / math.e:
+        return math.nan
     return t[i - 1] + (t[i] - t[i - 1]) * (q[i - 1] - q[0] / math.e) / (q[i - 1] - q[i])
 
 
@@ -153,8 +155,7 @@ def _compare(n, t_end, gains):
         for g in gains:
             t, q = _relax(n, Params(time_stepping="stabilised", stabiliser_symbol=sym, dt_gain=g, **model), t_end)
             err = float(np.max(np.abs(q - np.interp(t, te, qe))) / qe[0])
-            rate = _t_over_e(te, qe) / _t_over_e(t, q) if sym == "selective" else math.nan
-            out[sym, g] = (rate, err)
+            out[sym, g] = (_t_over_e(te, qe) / _t_over_e(t, q), err)
     return out
 
 
