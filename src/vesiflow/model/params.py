@@ -53,6 +53,8 @@ _RANGES = {
     "stabiliser_stretching": (0.0, None, True, False),
     "dt_gain": (1.0, None, True, False),
     "pinch_cells": (0.0, None, True, False),
+    # redistancing (issue 17)
+    "redistance_every": (0, None, True, False),
 }
 
 
@@ -120,6 +122,11 @@ class Params:
     marching-cubes area drifts 4× more (−1.36 % against −0.33 % at t = 1.6, τ 0.6585 against
     0.6479 from 0.6436): the discrete area it holds exactly is aliased on the grid. In the
     default sweep (32³) it leaves no case resolved (marching-cubes area drift 1.7–6.1 %).
+
+    ``redistance_every``: every this many steps φ is replaced by the signed distance of its zero
+    set and r0 is multiplied by |∇φ̃|/|∇φ| near the membrane, so that the stretch |∇φ|/r0 is
+    carried over (:mod:`vesiflow.numerics.redistance`; needs ``elastic_form = "variational"``).
+    0 (default) = never: the paper's scheme (§3.1), in which |∇φ| carries the stretch.
     """
 
     Re: float = 0.01
@@ -155,6 +162,8 @@ class Params:
     pinch_cells: float = 1.0
     net_force: str = "removed"
     area_gradient: str = "shape"
+    # --- redistancing during the run (issue 17; vesiflow.numerics.redistance) ---
+    redistance_every: int = 0
 
     def __post_init__(self):
         for f in fields(self):
@@ -173,7 +182,7 @@ class Params:
                     raise ValueError(f"{f.name} must be set (no default of None)")
                 continue
             lo, hi, lo_inc, hi_inc = _RANGES[f.name]
-            integer = f.name in ("diagnostics_every", "max_steps", "checkpoint_every_steps")
+            integer = f.name in ("diagnostics_every", "max_steps", "checkpoint_every_steps", "redistance_every")
             if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and int(value) != value):
                 kind = "an integer" if integer else "a number"
                 raise ValueError(f"{f.name} must be {kind}, got {value!r}")
@@ -183,6 +192,10 @@ class Params:
             if not ok:
                 raise ValueError(f"{f.name} = {value!r} is out of range; allowed {_range_text(lo, hi, lo_inc, hi_inc)}")
             object.__setattr__(self, f.name, int(value) if integer else float(value))
+        if self.redistance_every and self.elastic_form != "variational":
+            raise ValueError(f"redistance_every = {self.redistance_every} needs elastic_form = 'variational' "
+                             f"(the stretch is carried over into its reference stretch r0), got elastic_form = "
+                             f"{self.elastic_form!r}; set redistance_every = 0")
 
     def to_dict(self) -> dict:
         return asdict(self)

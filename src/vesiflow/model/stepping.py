@@ -8,7 +8,9 @@ One explicit step from (φⁿ, uⁿ, pⁿ) — the paper's scheme:
    (implicit diffusion, FFT pressure);
 3. transport: ``φⁿ⁺¹ = φⁿ − dt uⁿ⁺¹·∇φⁿ`` by WENO5 with explicit Euler (§3.1; SSP-RK3 as an
    option), with uⁿ⁺¹ averaged from the faces to the cell centres. The reference stretch r0
-   (variational elastic force) is advected alike. No redistancing.
+   (variational elastic force) is advected alike. No redistancing (the paper's scheme) unless
+   ``Params.redistance_every`` > 0: then every that many steps φ becomes the signed distance of
+   its zero set and r0 takes over the stretch (:meth:`Stepper.redistance`).
 
 Stabilised scheme (``time_stepping="stabilised"``)
 -------------------------------------------------
@@ -141,6 +143,7 @@ from vesiflow.numerics import (
     fluid,
     forces,
     integrals,
+    redistance,
     regularization,
     transport,
 )
@@ -552,5 +555,19 @@ class Stepper:
             self.lowpass(phi, out=phi, strength=sigma)
             if r0 is not None:
                 self.lowpass(r0, out=r0, strength=sigma)
-            self._lap("filter", t0)
-        return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=state.extras)
+            t0 = self._lap("filter", t0)
+        extras = state.extras
+        every = self.params.redistance_every
+        if every and (state.step + 1) % every == 0:
+            phi, r0, extras = self.redistance(phi, r0, extras)
+            self._lap("redistance", t0)
+        return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=extras)
+
+    def redistance(self, phi: np.ndarray, r0: np.ndarray | None, extras: dict) -> tuple:
+        """``(φ̃, r̃0, extras)``: :func:`vesiflow.numerics.redistance.redistance` of ``phi`` with the
+        stretch carried into ``r0``, and a new extras dict with ``redistance_count`` + 1 and
+        ``redistance_shift`` (the zero set's largest shift, cells)."""
+        out = redistance.redistance(phi, self.grid, r0)
+        extras = {**extras, "redistance_count": int(extras.get("redistance_count", 0)) + 1,
+                  "redistance_shift": out.shift_max}
+        return out.phi, out.r0, extras

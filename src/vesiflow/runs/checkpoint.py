@@ -38,7 +38,7 @@ FORMAT_VERSION = 1
 #: solver had before they existed: at that value they are left out of the fingerprint, so a
 #: checkpoint of an earlier version is still resumed (tests/runs/test_checkpoint.py)
 _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3,
-                "area_gradient": "shape"}
+                "area_gradient": "shape", "redistance_every": 0}
 
 
 class CheckpointMismatch(ValueError):
@@ -69,6 +69,8 @@ def save(path: str | os.PathLike, state, fp: str, diagnostics: dict | None = Non
     }
     if state.r0 is not None:
         arrays["r0"] = state.r0
+    for name, value in state.extras.items():       # scalars the stepper keeps (redistancing count)
+        arrays["extra__" + name] = np.asarray(value)
     for prefix, group in (("diag__", diagnostics or {}), ("snap__", snapshots or {})):
         for name, value in group.items():
             arrays[prefix + name] = np.asarray(value)
@@ -92,7 +94,8 @@ def load(path: str | os.PathLike, fp: str | None = None):
                 f"{str(z['fingerprint'])[:12]}…, this run {fp[:12]}…); delete it or restore the original "
                 f"inputs to resume")
         state = State(phi=z["phi"].copy(), u=(z["ux"].copy(), z["uy"].copy(), z["uz"].copy()), p=z["p"].copy(),
-                      t=float(z["t"]), step=int(z["step"]), r0=z["r0"].copy() if bool(z["has_r0"]) else None)
+                      t=float(z["t"]), step=int(z["step"]), r0=z["r0"].copy() if bool(z["has_r0"]) else None,
+                      extras={k[7:]: z[k].item() for k in z.files if k.startswith("extra__")})
         diagnostics = {k[6:]: z[k].copy() for k in z.files if k.startswith("diag__")}
         snapshots = {k[6:]: z[k].copy() for k in z.files if k.startswith("snap__")}
     return state, diagnostics, snapshots

@@ -1,0 +1,195 @@
+"""Long runs with and without redistancing (issue 17 targets), checkpointed, printing tables.
+
+Cases (``--case``), each with the default sweep's model (config/config.yaml: paper Re, We, Wc,
+global area constraint κ = 1e6, stabilised steps) unless ``--kappa 0``:
+
+* ``prolate``: prolate τ = 0.9, R0 = 0.2 at ``--n`` 32, gain 100, to t = 1.0 (target 3: the
+  total energy after its least value);
+* ``paper-ellipsoid``: the paper's ellipsoid a = b = 0.35, c = 0.1 at ``--n`` 64, gain 1000, to
+  t = 4.5 (target 1);
+* ``thin``: a smooth thin biconcave shape (``--tau``, default 0.60) at ``--n`` 48, gain 100, to
+  t = 0.1 (target 3: does it blow up?). The shape is
+  ``shapes.axisymmetric``-free: the zero set of a smoothed Cassini-like profile, see :func:`thin_shape`.
+
+``--redistance-every K`` sets ``Params.redistance_every`` (0: the paper's scheme, never).
+``--checkpoint PATH`` resumes from / writes a checkpoint (every 300 s); ``--live PATH`` writes each
+diagnostics row to a tab-separated file as it is recorded; ``--summarise PATH`` prints the table of
+such a file (a run still going, or one that stopped) and exits.
+
+Table: least total energy and the rise after it (relative: max over later records of
+(E − E_min)/E_min, and the end value), max|u| after t = 0.5 (and whether it falls), the largest
+area and volume drifts (regularised and marching cubes), the largest |τ − τ_mesh|, the number of
+redistancings and their largest zero-set shift (cells), steps and wall time.
+
+Usage: ``python bench/long_runs.py --case prolate --redistance-every 100``,
+``python bench/long_runs.py --case paper-ellipsoid --redistance-every 100 --checkpoint ck.npz --live live.tsv``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import os
+import time
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from vesiflow.grid import Grid  # noqa: E402
+from vesiflow.model import shapes  # noqa: E402
+from vesiflow.model.params import Params  # noqa: E402
+from vesiflow.runs.simulate import SimulationError, simulate  # noqa: E402
+
+CASES = {"prolate": dict(n=32, gain=100.0, t_end=1.0, every=50),
+         "paper-ellipsoid": dict(n=64, gain=1000.0, t_end=4.5, every=50),
+         "thin": dict(n=48, gain=100.0, t_end=0.1, every=10)}
+
+
+def thin_shape(grid: Grid, tau: float, R0: float = 0.2):
+    """A smooth discocyte: the axisymmetric surface ρ(z) of the biconcave profile
+    z = ±½ √(1 − r²) (c0 + c2 r² + c4 r⁴) (Evans–Fung), r = ρ/a, with (c0, c2, c4) scaled
+    from the red-cell values (0.207, 2.003, −1.123) by one factor s found so that the reduced
+    volume is ``tau`` and a so that the area is 4π R0². The level set is the exact distance
+    to the profile (via dense sampling of the curve; |∇φ| = 1 to sampling accuracy)."""
+    from scipy.optimize import brentq
+    from scipy.spatial import cKDTree
+
+    base = np.array([0.207, 2.003, -1.123])
+
+    def profile(s, m=4000):
+        r = np.sin(np.linspace(0, np.pi / 2, m))        # dense near the rim
+        half = 0.5 * np.sqrt(np.maximum(1 - r * r, 0)) * (s * base[0] + base[1] * r ** 2 + base[2] * r ** 4)
+        return r, half
+
+    def measures(s):
+        r, z = profile(s)
+        dr, dz = np.diff(r), np.diff(z)
+        rm, zm = 0.5 * (r[1:] + r[:-1]), 0.5 * (z[1:] + z[:-1])
+        area = 2 * 2 * np.pi * np.sum(rm * np.hypot(dr, dz))
+        vol = 2 * np.pi * np.sum(rm * rm * np.abs(dz))       # shells: ∫ π r² |dz| over both halves
+        vol = 2 * np.sum(np.pi * rm * 2 * zm * dr)            # ∫ 2π r (2 z) dr
+        return area, vol
+
+    def tau_of(s):
+        area, vol = measures(s)
+        return vol / (4 * np.pi / 3 * (area / (4 * np.pi)) ** 1.5)
+
+    s = brentq(lambda s: tau_of(s) - tau, 0.05, 40.0)
+    area, _ = measures(s)
+    a = R0 * math.sqrt(4 * math.pi / area)
+    r, z = profile(s, 20000)
+    pts = np.concatenate([np.stack([r, z], 1), np.stack([r, -z], 1)]) * a
+    x, y, zz = grid.mesh()
+    rho = np.hypot(x - 0.5, y - 0.5)
+    q = np.stack([rho.ravel(), (zz - 0.5).ravel()], 1)
+    d, _ = cKDTree(pts).query(q)
+    d = d.reshape(grid.shape)
+    # inside: |z| below the profile at that ρ
+    rr = np.clip(rho / a, 0, 1)
+    half = a * 0.5 * np.sqrt(np.maximum(1 - rr * rr, 0)) * (s * base[0] + base[1] * rr ** 2 + base[2] * rr ** 4)
+    inside = (rho < a) & (np.abs(zz - 0.5) < half)
+    return np.where(inside, -d, d), {"scale": s, "radius": a, "tau": tau_of(s)}
+
+
+def initial(case, grid, tau):
+    if case == "prolate":
+        return shapes.prolate(grid, 0.9, R0=0.2)
+    if case == "paper-ellipsoid":
+        return shapes.ellipsoid(grid, 0.35, 0.35, 0.1)
+    phi, info = thin_shape(grid, tau)
+    logging.info("thin shape: %s", info)
+    return phi
+
+
+def summarise(df: pd.DataFrame, label: str = "") -> None:
+    """Print the issue-17 table of a diagnostics frame (rows on ``time``)."""
+    t = df["time"].to_numpy()
+    e = df["total_energy"].to_numpy()
+    k = int(np.argmin(e))
+    rise_after = float(np.max((e[k:] - e[k]) / e[k]))
+    rise_rec = np.diff(e) / e[:-1]
+    late = t >= 0.5
+    u_late = df["max_velocity"].to_numpy()[late]
+    gap = np.abs(df["reduced_volume"] - df["reduced_volume_mesh"]).to_numpy()
+    print(f"{label}: {len(t)} records, t = {t[0]:.4g} … {t[-1]:.4g}, step {int(df['step'].iloc[-1])}")
+    print("| quantity | value |\n|---|---|")
+    rows = [
+        ("total energy at t = 0 / least / end", f"{e[0]:.6g} / {e[k]:.6g} (t = {t[k]:.4g}) / {e[-1]:.6g}"),
+        ("rise after the least value (max, end), relative", f"{rise_after:.3e}, {(e[-1] - e[k]) / e[k]:.3e}"),
+        ("records with a rise / largest rise between records", f"{int(np.sum(rise_rec > 0))} of {rise_rec.size} / "
+                                                              f"{rise_rec.max() if rise_rec.size else 0:+.2e}"),
+        ("max abs(u) after t = 0.5 (max, end)", f"{u_late.max():.3e}, {u_late[-1]:.3e}" if u_late.size else "n/a"),
+        ("max abs(area drift), regularised / mesh", f"{np.abs(df['area_drift']).max():.3e} / "
+                                                f"{np.abs(df['area_drift_mesh']).max():.3e}"),
+        ("max abs(volume drift), regularised / mesh", f"{np.abs(df['volume_drift']).max():.3e} / "
+                                                  f"{np.abs(df['volume_drift_mesh']).max():.3e}"),
+        ("max abs(tau - tau_mesh) (at end)", f"{gap.max():.4f} ({gap[-1]:.4f})"),
+        ("tau (regularised, mesh) at the end", f"{df['reduced_volume'].iloc[-1]:.5f}, "
+                                               f"{df['reduced_volume_mesh'].iloc[-1]:.5f}"),
+        ("stretch range on the band at the end", f"{df['min_stretch'].iloc[-1]:.3f} … {df['max_stretch'].iloc[-1]:.3f}"),
+        ("thinnest part (cells), least", f"{df['min_thickness_cells'].min():.2f}"),
+    ]
+    if "redistance_count" in df:
+        shift = df["redistance_shift"].to_numpy()
+        rows.append(("redistancings / largest zero-set shift recorded (cells)",
+                     f"{int(df['redistance_count'].iloc[-1])} / "
+                     f"{np.nanmax(shift) if np.isfinite(shift).any() else float('nan'):.3e}"))
+    for name, value in rows:
+        print(f"| {name} | {value} |")
+    print("records:")
+    for i in np.unique(np.linspace(0, len(t) - 1, 11).astype(int)):
+        r = df.iloc[i]
+        print(f"  t={r['time']:7.4f} E={r['total_energy']:.6g} e={r['energy']:.5f} tau={r['reduced_volume']:.5f} "
+              f"tau_mesh={r['reduced_volume_mesh']:.5f} max|u|={r['max_velocity']:.3e} "
+              f"area drift={r['area_drift']:+.2e} (mesh {r['area_drift_mesh']:+.2e})")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", choices=sorted(CASES), default="prolate")
+    ap.add_argument("--n", type=int)
+    ap.add_argument("--t-end", type=float)
+    ap.add_argument("--gain", type=float)
+    ap.add_argument("--kappa", type=float, default=1.0e6)
+    ap.add_argument("--tau", type=float, default=0.60, help="--case thin: the reduced volume")
+    ap.add_argument("--redistance-every", type=int, default=0)
+    ap.add_argument("--every", type=int, help="diagnostics_every")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--checkpoint")
+    ap.add_argument("--live")
+    ap.add_argument("--out", help="write the run's dataset (netCDF) here")
+    ap.add_argument("--summarise", help="print the table of a live diagnostics file and exit")
+    a = ap.parse_args(argv)
+    if a.summarise:
+        summarise(pd.read_csv(a.summarise, sep="\t"), a.summarise)
+        return
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+    c = CASES[a.case]
+    n, gain, t_end = a.n or c["n"], a.gain or c["gain"], a.t_end or c["t_end"]
+    grid = Grid(n)
+    phi0 = initial(a.case, grid, a.tau)
+    p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, area_constraint=a.kappa,
+               diagnostics_every=a.every or c["every"], redistance_every=a.redistance_every,
+               checkpoint_every_seconds=300.0)
+    label = (f"{a.case} N={n} gain={gain:g} kappa={a.kappa:g} t_end={t_end:g} "
+             f"redistance_every={a.redistance_every}")
+    t0 = time.perf_counter()
+    try:
+        ds = simulate(phi0, grid, p, threads=a.threads, checkpoint=a.checkpoint, live_diagnostics=a.live)
+    except SimulationError as err:
+        print(f"{label}: {err}")
+        if a.live:
+            summarise(pd.read_csv(a.live, sep="\t"), label + " (until the blow-up)")
+        raise SystemExit(1)
+    wall = time.perf_counter() - t0
+    if a.out:
+        ds.to_netcdf(a.out)
+    df = ds[[v for v in ds.data_vars if ds[v].dims == ("time",)]].to_dataframe().reset_index()
+    summarise(df, f"{label}, wall {wall:.0f} s, stop_reason {ds.attrs['stop_reason']}")
+
+
+if __name__ == "__main__":
+    main()

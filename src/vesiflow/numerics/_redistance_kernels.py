@@ -1,0 +1,245 @@
+"""Numba kernels behind :mod:`vesiflow.numerics.redistance` (private).
+
+:func:`closest_points`: for each listed cell, the closest point on the zero set of the quintic
+B-spline whose coefficients ``coef`` are those of :func:`scipy.ndimage.spline_filter` (order 5,
+``mode="mirror"``), found by Newton's method on the optimality system of
+min ½|y − x|² subject to f(y) = 0,
+
+    y − x + λ ∇f(y) = 0,   f(y) = 0,
+
+with the spline's exact gradient and Hessian (:func:`_spline`), started from two projections
+y ← y − f ∇f/|∇f|²; a Newton step is shortened to at most ``MAX_STEP`` cells. A cell whose Newton
+iteration does not converge (a point near the medial axis, where I + λ∇²f is singular) falls back
+to the damped iteration of Chopp (2001) (:func:`_chopp`). Coordinates are cell indices.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+#: longest Newton step, in cells
+MAX_STEP = 0.5
+#: convergence: Newton step and |f|/|∇f| below this many cells
+TOL = 1e-9
+
+
+@njit(inline="always", cache=True)
+def _mirror(k, n):
+    """scipy's ``mirror`` extension (d c b | a b c d | c b a) of index k on an axis of n points."""
+    if n == 1:
+        return 0
+    period = 2 * n - 2
+    k = k % period
+    if k < 0:
+        k += period
+    if k >= n:
+        k = period - k
+    return k
+
+
+@njit(inline="always", cache=True)
+def _basis(t, w, dw, d2w):
+    """Quintic B-spline weights at the 6 knots k0 … k0+5 around t (t − k0 in [2, 3)), with their
+    first and second derivatives, into ``w``, ``dw``, ``d2w``; returns k0."""
+    k0 = int(np.floor(t)) - 2
+    for m in range(6):
+        x = t - (k0 + m)
+        a = abs(x)
+        s = 1.0 if x >= 0 else -1.0
+        p3 = 3.0 - a
+        p2 = 2.0 - a if a < 2.0 else 0.0
+        p1 = 1.0 - a if a < 1.0 else 0.0
+        w[m] = (p3 ** 5 - 6.0 * p2 ** 5 + 15.0 * p1 ** 5) / 120.0
+        dw[m] = s * (-5.0 * p3 ** 4 + 30.0 * p2 ** 4 - 75.0 * p1 ** 4) / 120.0
+        d2w[m] = (20.0 * p3 ** 3 - 120.0 * p2 ** 3 + 300.0 * p1 ** 3) / 120.0
+    return k0
+
+
+@njit(cache=True)
+def _spline(coef, y0, y1, y2, out, ws, kz):
+    """Value, gradient and Hessian of the spline at (y0, y1, y2) (index coordinates):
+    ``out`` = [f, fx, fy, fz, fxx, fyy, fzz, fxy, fxz, fyz]; ``ws`` (9, 6) and ``kz`` (6,
+    integer) are scratch space."""
+    nx, ny, nz = coef.shape
+    wx = ws[0]; dx = ws[1]; ddx = ws[2]
+    wy = ws[3]; dy = ws[4]; ddy = ws[5]
+    wz = ws[6]; dz = ws[7]; ddz = ws[8]
+    ix = _basis(y0, wx, dx, ddx)
+    iy = _basis(y1, wy, dy, ddy)
+    iz = _basis(y2, wz, dz, ddz)
+    for c in range(6):
+        kz[c] = _mirror(iz + c, nz)
+    for q in range(10):
+        out[q] = 0.0
+    for a in range(6):
+        i = _mirror(ix + a, nx)
+        b00 = 0.0; b01 = 0.0; b02 = 0.0; b10 = 0.0; b11 = 0.0; b20 = 0.0
+        for b in range(6):
+            j = _mirror(iy + b, ny)
+            a0 = 0.0; a1 = 0.0; a2 = 0.0
+            for c in range(6):
+                v = coef[i, j, kz[c]]
+                a0 += wz[c] * v
+                a1 += dz[c] * v
+                a2 += ddz[c] * v
+            b00 += wy[b] * a0
+            b01 += wy[b] * a1
+            b02 += wy[b] * a2
+            b10 += dy[b] * a0
+            b11 += dy[b] * a1
+            b20 += ddy[b] * a0
+        out[0] += wx[a] * b00
+        out[1] += dx[a] * b00
+        out[2] += wx[a] * b10
+        out[3] += wx[a] * b01
+        out[4] += ddx[a] * b00
+        out[5] += wx[a] * b20
+        out[6] += wx[a] * b02
+        out[7] += dx[a] * b10
+        out[8] += dx[a] * b01
+        out[9] += wx[a] * b11
+
+
+@njit(cache=True)
+def evaluate(coef, points):
+    """The spline's value, gradient and Hessian at ``points`` (3, m): an array (10, m) in the
+    order of :func:`_spline` (for the tests)."""
+    m = points.shape[1]
+    out = np.empty((10, m))
+    buf = np.empty(10)
+    ws = np.empty((9, 6))
+    kz = np.empty(6, dtype=np.int64)
+    for p in range(m):
+        _spline(coef, points[0, p], points[1, p], points[2, p], buf, ws, kz)
+        out[:, p] = buf
+    return out
+
+
+@njit(inline="always", cache=True)
+def _solve4(A, r, x):
+    """x = A⁻¹ r for a 4×4 A (Gaussian elimination with partial pivoting, A and r overwritten);
+    False when A is singular to working precision."""
+    for k in range(4):
+        p = k
+        big = abs(A[k, k])
+        for i in range(k + 1, 4):
+            if abs(A[i, k]) > big:
+                big = abs(A[i, k])
+                p = i
+        if big < 1e-14:
+            return False
+        if p != k:
+            for j in range(4):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+            r[k], r[p] = r[p], r[k]
+        for i in range(k + 1, 4):
+            f = A[i, k] / A[k, k]
+            for j in range(k, 4):
+                A[i, j] -= f * A[k, j]
+            r[i] -= f * r[k]
+    for k in range(3, -1, -1):
+        s = r[k]
+        for j in range(k + 1, 4):
+            s -= A[k, j] * x[j]
+        x[k] = s / A[k, k]
+    return True
+
+
+@njit(cache=True)
+def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kz, lin):
+    """Newton's method of the module docstring from y (in place); True when converged."""
+    A = lin[:, :4]
+    r = lin[:, 4]
+    d = lin[:, 5]
+    for _ in range(2):                                   # two projections onto f = 0
+        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
+        if g2 < 1e-30:
+            return False
+        for a in range(3):
+            y[a] -= buf[0] * buf[1 + a] / g2
+    _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+    g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
+    lam = ((x0 - y[0]) * buf[1] + (x1 - y[1]) * buf[2] + (x2 - y[2]) * buf[3]) / g2
+    for _ in range(iterations):
+        g = (buf[1], buf[2], buf[3])
+        r[0] = -(y[0] - x0 + lam * g[0])
+        r[1] = -(y[1] - x1 + lam * g[1])
+        r[2] = -(y[2] - x2 + lam * g[2])
+        r[3] = -buf[0]
+        A[0, 0] = 1.0 + lam * buf[4]; A[1, 1] = 1.0 + lam * buf[5]; A[2, 2] = 1.0 + lam * buf[6]
+        A[0, 1] = A[1, 0] = lam * buf[7]
+        A[0, 2] = A[2, 0] = lam * buf[8]
+        A[1, 2] = A[2, 1] = lam * buf[9]
+        for a in range(3):
+            A[a, 3] = A[3, a] = g[a]
+        A[3, 3] = 0.0
+        if not _solve4(A, r, d):
+            return False
+        size = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        scale = 1.0 if size <= MAX_STEP else MAX_STEP / size
+        for a in range(3):
+            y[a] += scale * d[a]
+        lam += scale * d[3]
+        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        gn = np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3])
+        if scale == 1.0 and size < TOL and abs(buf[0]) < TOL * gn:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _chopp(coef, x0, x1, x2, y, iterations, buf, ws, kz):
+    """The damped closest-point iteration of Chopp (2001) from y (in place): a projection onto
+    f = 0, then half the tangential offset towards x (at most ¼ cell)."""
+    x = (x0, x1, x2)
+    for _ in range(iterations):
+        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        g2 = max(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3], 1e-30)
+        for a in range(3):
+            y[a] -= buf[0] * buf[1 + a] / g2
+        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        gn = max(np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]), 1e-30)
+        rn = 0.0
+        for a in range(3):
+            rn += (x[a] - y[a]) * buf[1 + a] / gn
+        t0 = (x0 - y[0]) - rn * buf[1] / gn
+        t1 = (x1 - y[1]) - rn * buf[2] / gn
+        t2 = (x2 - y[2]) - rn * buf[3] / gn
+        size = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        step = 0.5 * min(1.0, 0.5 / max(size, 1e-30))
+        y[0] += step * t0
+        y[1] += step * t1
+        y[2] += step * t2
+
+
+@njit(parallel=True, cache=True)
+def closest_points(coef, cells, start, iterations, fallback_iterations):
+    """Closest points (3, m) on the spline's zero set of the cells ``cells`` (3, m, integer
+    indices), each started from ``start`` (3, m); returns ``(points, residual, fell_back)`` with
+    the residual |f(y)|/|∇f(y)| (cells) and a flag per cell for the Chopp fallback."""
+    m = cells.shape[1]
+    points = np.empty((3, m))
+    residual = np.empty(m)
+    fell_back = np.zeros(m, dtype=np.bool_)
+    for p in prange(m):
+        buf = np.empty(10)
+        y = np.empty(3)
+        ws = np.empty((9, 6))
+        kz = np.empty(6, dtype=np.int64)
+        lin = np.empty((4, 6))
+        x0, x1, x2 = float(cells[0, p]), float(cells[1, p]), float(cells[2, p])
+        for a in range(3):
+            y[a] = start[a, p]
+        if not _newton(coef, x0, x1, x2, y, iterations, buf, ws, kz, lin):
+            for a in range(3):
+                y[a] = start[a, p]
+            _chopp(coef, x0, x1, x2, y, fallback_iterations, buf, ws, kz)
+            fell_back[p] = True
+        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        gn = max(np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]), 1e-30)
+        residual[p] = abs(buf[0]) / gn
+        for a in range(3):
+            points[a, p] = y[a]
+    return points, residual, fell_back
