@@ -378,3 +378,41 @@ def test_stabilised_and_explicit_equilibria_agree():
     assert st["dt"] / ex["dt"] > 50
     assert abs(st["e_min"] / ex["e_min"] - 1) < 5e-3
     assert abs(st["tau_min"] / ex["tau_min"] - 1) < 2e-3
+
+
+# --------------------------------------------------------------------- redistancing (issue 17)
+def test_redistancing_is_off_by_default_and_needs_the_advected_r0():
+    assert Params().redistance_every == 0          # the paper's scheme: never
+    with pytest.raises(ValueError, match="redistance_every = 5 needs elastic_form = 'variational'"):
+        Params(redistance_every=5, elastic_form="paper")
+    with pytest.raises(ValueError, match="redistance_every must be an integer"):
+        Params(redistance_every=2.5)
+    with pytest.raises(ValueError, match="redistance_every = -1 is out of range"):
+        Params(redistance_every=-1)
+
+
+def test_redistancing_in_the_step_keeps_the_energies_and_counts():
+    """A relaxing 24³ prolate (τ = 0.9), stabilised, redistanced every 4 steps: the steps
+    that redistance are counted in the state's extras (with the zero set's shift, cells), and
+    the stretching energy of the state across one redistancing changes by less than 2e-3
+    relative (measured 4.0e-4: the stretch is carried into r0), the bending energy by less than
+    1e-2 (measured −1.4e-4; it depends on φ off the zero set, which is what redistancing
+    changes), the area ∫δ by less than 1e-3 (measured 1.9e-4); the zero set moves by 0.005
+    cells (bound 0.05)."""
+    grid = Grid(24)
+    params = Params(time_stepping="stabilised", area_constraint=1e6, redistance_every=4)
+    stepper = stepping.Stepper(grid, params, threads=1)
+    state = stepper.initial_state(_prolate(24))
+    for _ in range(10):
+        state = stepper.step(state, stepper.stable_dt(state))
+    assert state.extras["redistance_count"] == 2
+    assert 0 < state.extras["redistance_shift"] < 0.05
+    before = stepper.geometry(state)
+    e_before, a_before = before.energies(), before.area_estimate()
+    phi, r0, extras = stepper.redistance(state.phi, state.r0, state.extras)
+    assert extras["redistance_count"] == 3 and state.extras["redistance_count"] == 2   # a new dict
+    after = stepping.BandGeometry(phi, grid, params, r0)
+    e_after = after.energies()
+    assert abs(e_after["elastic"] / e_before["elastic"] - 1) < 2e-3
+    assert abs(e_after["bending"] / e_before["bending"] - 1) < 1e-2
+    assert abs(after.area_estimate() / a_before - 1) < 1e-3

@@ -197,3 +197,21 @@ def test_progress_bar_on_a_terminal(capsys):
              observers=[ProgressLogger(5e-5, every_seconds=0.0, tty=True)])
     err = capsys.readouterr().err
     assert "\r[" in err and "steps/s ETA" in err and "100.0%" in err
+
+
+def test_resume_with_redistancing_equals_the_uninterrupted_run(tmp_path):
+    """Redistancing every 3 steps (issue 17): the checkpoint keeps the count and the zero-set
+    shift (State.extras), and a resumed run repeats the uninterrupted one's records."""
+    params = {**PARAMS, "redistance_every": 3}
+    reference = simulate(PHI0, GRID, params, threads=1)
+    assert int(reference.redistance_count[-1]) == 40 // 3
+    path = tmp_path / "run.ckpt.npz"
+    with pytest.raises(RuntimeError, match="node lost"):
+        simulate(PHI0, GRID, params, threads=1, checkpoint=path, observers=[Crash(23)])
+    state = ckpt.load(path)[0]
+    assert state.step == 20 and state.extras["redistance_count"] == 6
+    resumed = simulate(PHI0, GRID, params, threads=1, checkpoint=path)
+    np.testing.assert_array_equal(resumed.redistance_count, reference.redistance_count)
+    np.testing.assert_allclose(resumed.redistance_shift, reference.redistance_shift, rtol=1e-10)
+    np.testing.assert_allclose(resumed.energy, reference.energy, rtol=1e-10)
+    np.testing.assert_allclose(resumed.phi, reference.phi, rtol=0, atol=1e-6)

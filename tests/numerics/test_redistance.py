@@ -1,0 +1,167 @@
+"""Redistancing (vesiflow.numerics.redistance): the spline kernel against scipy, the distance of
+a distorted sphere and ellipsoid (band error and its order in N), the zero-set shift in cells,
+the area and volume change, the stretching energy kept by the r0 carry-over, bad input."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from vesiflow.grid import Grid
+from vesiflow.model import shapes
+from vesiflow.numerics import _redistance_kernels, _stencils, forces, integrals, mesh, redistance
+
+
+@pytest.fixture(autouse=True)
+def _raise():
+    with np.errstate(all="raise"):
+        yield
+
+
+def _case(n, kind="sphere"):
+    """A level set whose zero set is a sphere (radius 0.3) or an ellipsoid (0.3, 0.22, 0.16) and
+    whose |∇φ| varies by ±40 % along it and across it, its exact signed distance, and a
+    reference stretch r0 = |∇φ|/s with the stretch s = 1 + 0.15 cos(4x + 1) sin(3z)."""
+    grid = Grid(n)
+    x, y, z = grid.mesh()
+    if kind == "sphere":
+        exact = np.sqrt((x - 0.5) ** 2 + (y - 0.47) ** 2 + (z - 0.52) ** 2) - 0.3
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")     # 5.1 cells across at 16³: the thin-shape warning
+            exact = shapes.ellipsoid(grid, 0.3, 0.22, 0.16)
+    phi = exact * (1 + 0.4 * np.sin(7 * x) * np.cos(5 * y))
+    g = _stencils.gradient(phi, grid.spacing)
+    stretch = 1 + 0.15 * np.cos(4 * x + 1) * np.sin(3 * z)
+    r0 = np.sqrt(np.sum(g * g, axis=0)) / stretch
+    return grid, phi, exact, r0, stretch
+
+
+def test_spline_kernel_equals_scipy_and_its_derivatives():
+    """Value against map_coordinates (same coefficients, mirror boundaries, points also outside
+    the grid): round-off (measured 1e-14); gradient and Hessian against central differences of
+    step 1e-5 of the kernel's own value and gradient (error ~ step² f''' + round-off/step,
+    measured 9e-10 and 1.7e-9 on O(1) random data): 1e-7."""
+    rng = np.random.default_rng(3)
+    data = rng.standard_normal((12, 13, 11))
+    coef = ndimage.spline_filter(data, order=5, mode="mirror")
+    pts = np.concatenate([rng.uniform(0, 10, (3, 40)), rng.uniform(-1.5, 11.5, (3, 10))], axis=1)
+    out = _redistance_kernels.evaluate(coef, pts)
+    ref = ndimage.map_coordinates(coef, pts, order=5, prefilter=False, mode="mirror")
+    np.testing.assert_allclose(out[0], ref, rtol=0, atol=1e-12)
+    step = 1e-5
+    hess_rows = ((4, 7, 8), (7, 5, 9), (8, 9, 6))        # (d/dx, d/dy, d/dz) of the gradient
+    for a in range(3):
+        e = np.zeros((3, 1))
+        e[a] = step
+        plus, minus = _redistance_kernels.evaluate(coef, pts + e), _redistance_kernels.evaluate(coef, pts - e)
+        np.testing.assert_allclose(out[1 + a], (plus[0] - minus[0]) / (2 * step), rtol=0, atol=1e-7)
+        np.testing.assert_allclose(out[list(hess_rows[a])], (plus[1:4] - minus[1:4]) / (2 * step), rtol=0, atol=1e-7)
+
+
+def _band_error(n, kind):
+    grid, phi, exact, _, _ = _case(n, kind)
+    d, residual, _ = redistance.signed_distance(phi, grid)
+    band = np.abs(exact) < 3 * grid.dx
+    return float(np.abs(d - exact)[band].max()), residual
+
+
+@pytest.mark.parametrize("kind, bound32", [("sphere", 1e-4), ("ellipsoid", 1.2e-4)])
+def test_distance_of_a_distorted_shape_converges_at_high_order(kind, bound32):
+    """Band error (|exact| < 3Δx), measured: sphere 2.2e-3 / 7.6e-5 at 16³ / 32³ (rate 4.9;
+    5.3e-7 at 64³), ellipsoid 2.3e-3 / 8.3e-5 (rate 4.8). The rate must exceed
+    4 (the quintic spline's zero set converges at 5–6); the 32³ bound is the measured value
+    with 30 % margin."""
+    e16, _ = _band_error(16, kind)
+    e32, residual = _band_error(32, kind)
+    assert math.log2(e16 / e32) > 4.0, (e16, e32)
+    assert e32 < bound32
+
+
+def test_no_cell_changes_sign_and_the_far_field_is_clamped():
+    grid, phi, exact, _, _ = _case(24)
+    d, _, _ = redistance.signed_distance(phi, grid, band_cells=3.0)
+    assert np.array_equal(d < 0, phi < 0)
+    assert np.abs(d).max() <= 3.0 * grid.dx * (1 + 1e-15)
+    far = np.abs(exact) > 5 * grid.dx
+    np.testing.assert_array_equal(np.abs(d[far]), 3.0 * grid.dx)
+
+
+@pytest.mark.parametrize("kind", ["sphere", "ellipsoid"])
+def test_zero_set_shift_area_volume_and_stretching_energy(kind):
+    """At 32³ on the distorted shapes (measured, sphere / ellipsoid):
+
+    * zero-set shift (at the trilinear crossings of φ, cells): max 0.014 / 0.012, rms 0.0032 /
+      0.0028 — the crossings' own linear-interpolation error on the distorted φ (it falls as
+      1/N: 0.047, 0.014, 0.0071 at 16, 32, 64 on the sphere); bound 0.02 cells max;
+    * marching-cubes area and volume change: −2.6e-4 / −3.1e-4 and −3.4e-4 / −3.4e-4, towards
+      the exact distance's (after: within 2e-5 of it); bounds 5e-4 each, and the new values
+      within 5e-5 of the exact distance's;
+    * stretching energy with r0 carried over: −1.8e-4 / +1.35e-3 relative (the delta's
+      scaled distance φ/(|∇φ|ε) against d/ε; 64³: −9.7e-5 / +3.4e-4); bound 2e-3. Without
+      the carry-over (r0 kept) it changes by a factor of 5 (+4.4 / +4.0): the control.
+    """
+    grid, phi, exact, r0, stretch = _case(32, kind)
+    out = redistance.redistance(phi, grid, r0)
+    assert out.shift_max < 0.02 and out.shift_rms < 0.005
+    s0, v0 = mesh.area_volume(phi, grid)
+    s1, v1 = mesh.area_volume(out.phi, grid)
+    se, ve = mesh.area_volume(exact, grid)
+    assert abs(s1 / s0 - 1) < 5e-4 and abs(v1 / v0 - 1) < 5e-4
+    assert abs(s1 / se - 1) < 5e-5 and abs(v1 / ve - 1) < 5e-5
+    e0 = forces.elastic_energy(phi, grid, r0=r0)
+    e1 = forces.elastic_energy(out.phi, grid, r0=out.r0)
+    kept = forces.elastic_energy(out.phi, grid, r0=r0)
+    assert abs(e1 / e0 - 1) < 2e-3
+    assert abs(kept / e0 - 1) > 1.0
+    # the stretch |∇φ̃|/r̃0 is the old one pointwise where the factor applies
+    g = _stencils.gradient(out.phi, grid.spacing)
+    band = np.abs(out.phi) < 5 * grid.dx
+    s_new = np.sqrt(np.sum(g * g, axis=0))[band] / out.r0[band]
+    g_old = _stencils.gradient(phi, grid.spacing)
+    s_old = np.sqrt(np.sum(g_old * g_old, axis=0))[band] / r0[band]
+    np.testing.assert_allclose(s_new, s_old, rtol=1e-12)
+
+
+def test_regularised_area_moves_to_the_exact_distances():
+    """The bias-corrected ∫δ of the distorted sphere is 8.9e-4 above the exact distance's at
+    32³; after redistancing 8e-6 (measured): bound 5e-5."""
+    grid, phi, exact, _, _ = _case(32)
+    out = redistance.redistance(phi, grid)
+    a_exact = integrals.area(exact, grid)
+    assert abs(integrals.area(phi, grid) / a_exact - 1) > 5e-4
+    assert abs(integrals.area(out.phi, grid) / a_exact - 1) < 5e-5
+    assert out.r0 is None
+
+
+def test_an_exact_distance_is_left_nearly_alone():
+    """On the exact distance of a prolate (shapes.prolate), redistancing changes φ on the band by
+    at most 0.01 Δx (measured 2.6e-3 Δx at 32³: the spline's zero set against the exact one), the
+    zero set by less than 0.01 cells (measured 2.0e-3) and r0 = 1 by less than 0.005 (8.8e-4)."""
+    grid = Grid(32)
+    phi = shapes.prolate(grid, 0.9, R0=0.2)
+    out = redistance.redistance(phi, grid, np.ones(grid.shape))
+    band = np.abs(phi) < 4 * grid.dx
+    assert np.abs(out.phi - phi)[band].max() < 0.01 * grid.dx
+    assert out.shift_max < 0.01
+    assert np.abs(out.r0[band] - 1).max() < 0.005
+
+
+def test_bad_input_is_refused():
+    grid, phi, _, r0, _ = _case(16)
+    with pytest.raises(ValueError, match="band_cells must be in"):
+        redistance.signed_distance(phi, grid, band_cells=0.5)
+    with pytest.raises(ValueError, match="iterations must be an integer"):
+        redistance.signed_distance(phi, grid, iterations=0)
+    with pytest.raises(ValueError, match="grid's shape"):
+        redistance.redistance(phi[1:], grid)
+    with pytest.raises(ValueError, match="r0 must have the grid's shape"):
+        redistance.redistance(phi, grid, r0[1:])
+    with pytest.raises(ValueError, match="stretch_cells must be in"):
+        redistance.redistance(phi, grid, r0, stretch_cells=9.0)
+    with pytest.raises(ValueError, match="finite"):
+        redistance.redistance(np.where(phi > 0.2, np.nan, phi), grid)
+    with pytest.raises(ValueError, match="equal spacings"):
+        redistance.signed_distance(np.zeros((16, 16, 8)), Grid((16, 16, 8)))
