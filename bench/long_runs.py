@@ -7,9 +7,9 @@ global area constraint κ = 1e6, stabilised steps) unless ``--kappa 0``:
   total energy after its least value);
 * ``paper-ellipsoid``: the paper's ellipsoid a = b = 0.35, c = 0.1 at ``--n`` 64, gain 1000, to
   t = 4.5 (target 1);
-* ``thin``: a smooth thin biconcave shape (``--tau``, default 0.60) at ``--n`` 48, gain 100, to
-  t = 0.1 (target 3: does it blow up?). The shape is
-  ``shapes.axisymmetric``-free: the zero set of a smoothed Cassini-like profile, see :func:`thin_shape`.
+* ``thin``: a thin shape given as ``--phi0 FILE.npy`` at ``--n`` 48, gain 100, to t = 0.1
+  (target 3: does it blow up?), e.g. the discocyte τ = 0.60, R0 = 0.3 of ``shapes.discocyte``
+  (the sweep branch's family; 3.6 cells thick, curvature radius 4.4 cells at 48³).
 
 ``--redistance-every K`` sets ``Params.redistance_every`` (0: the paper's scheme, never).
 ``--checkpoint PATH`` resumes from / writes a checkpoint (every 300 s); ``--live PATH`` writes each
@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import os
 import time
 
@@ -48,60 +47,17 @@ CASES = {"prolate": dict(n=32, gain=100.0, t_end=1.0, every=50),
          "thin": dict(n=48, gain=100.0, t_end=0.1, every=10)}
 
 
-def thin_shape(grid: Grid, tau: float, R0: float = 0.2):
-    """A smooth discocyte: the axisymmetric surface ρ(z) of the biconcave profile
-    z = ±½ √(1 − r²) (c0 + c2 r² + c4 r⁴) (Evans–Fung), r = ρ/a, with (c0, c2, c4) scaled
-    from the red-cell values (0.207, 2.003, −1.123) by one factor s found so that the reduced
-    volume is ``tau`` and a so that the area is 4π R0². The level set is the exact distance
-    to the profile (via dense sampling of the curve; |∇φ| = 1 to sampling accuracy)."""
-    from scipy.optimize import brentq
-    from scipy.spatial import cKDTree
-
-    base = np.array([0.207, 2.003, -1.123])
-
-    def profile(s, m=4000):
-        r = np.sin(np.linspace(0, np.pi / 2, m))        # dense near the rim
-        half = 0.5 * np.sqrt(np.maximum(1 - r * r, 0)) * (s * base[0] + base[1] * r ** 2 + base[2] * r ** 4)
-        return r, half
-
-    def measures(s):
-        r, z = profile(s)
-        dr, dz = np.diff(r), np.diff(z)
-        rm, zm = 0.5 * (r[1:] + r[:-1]), 0.5 * (z[1:] + z[:-1])
-        area = 2 * 2 * np.pi * np.sum(rm * np.hypot(dr, dz))
-        vol = 2 * np.pi * np.sum(rm * rm * np.abs(dz))       # shells: ∫ π r² |dz| over both halves
-        vol = 2 * np.sum(np.pi * rm * 2 * zm * dr)            # ∫ 2π r (2 z) dr
-        return area, vol
-
-    def tau_of(s):
-        area, vol = measures(s)
-        return vol / (4 * np.pi / 3 * (area / (4 * np.pi)) ** 1.5)
-
-    s = brentq(lambda s: tau_of(s) - tau, 0.05, 40.0)
-    area, _ = measures(s)
-    a = R0 * math.sqrt(4 * math.pi / area)
-    r, z = profile(s, 20000)
-    pts = np.concatenate([np.stack([r, z], 1), np.stack([r, -z], 1)]) * a
-    x, y, zz = grid.mesh()
-    rho = np.hypot(x - 0.5, y - 0.5)
-    q = np.stack([rho.ravel(), (zz - 0.5).ravel()], 1)
-    d, _ = cKDTree(pts).query(q)
-    d = d.reshape(grid.shape)
-    # inside: |z| below the profile at that ρ
-    rr = np.clip(rho / a, 0, 1)
-    half = a * 0.5 * np.sqrt(np.maximum(1 - rr * rr, 0)) * (s * base[0] + base[1] * rr ** 2 + base[2] * rr ** 4)
-    inside = (rho < a) & (np.abs(zz - 0.5) < half)
-    return np.where(inside, -d, d), {"scale": s, "radius": a, "tau": tau_of(s)}
-
-
-def initial(case, grid, tau):
+def initial(case, grid, phi0=None):
+    if phi0:
+        phi = np.load(phi0)
+        if phi.shape != grid.shape:
+            raise SystemExit(f"--phi0 {phi0} has the shape {phi.shape}, the grid {grid.shape}")
+        return phi
     if case == "prolate":
         return shapes.prolate(grid, 0.9, R0=0.2)
     if case == "paper-ellipsoid":
         return shapes.ellipsoid(grid, 0.35, 0.35, 0.1)
-    phi, info = thin_shape(grid, tau)
-    logging.info("thin shape: %s", info)
-    return phi
+    raise SystemExit("--case thin needs --phi0 FILE.npy (the initial level set on the --n grid)")
 
 
 def summarise(df: pd.DataFrame, label: str = "") -> None:
@@ -154,7 +110,7 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float)
     ap.add_argument("--gain", type=float)
     ap.add_argument("--kappa", type=float, default=1.0e6)
-    ap.add_argument("--tau", type=float, default=0.60, help="--case thin: the reduced volume")
+    ap.add_argument("--phi0", help="initial level set (.npy on the --n grid; --case thin needs it)")
     ap.add_argument("--redistance-every", type=int, default=0)
     ap.add_argument("--every", type=int, help="diagnostics_every")
     ap.add_argument("--threads", type=int, default=1)
@@ -170,7 +126,7 @@ def main(argv=None):
     c = CASES[a.case]
     n, gain, t_end = a.n or c["n"], a.gain or c["gain"], a.t_end or c["t_end"]
     grid = Grid(n)
-    phi0 = initial(a.case, grid, a.tau)
+    phi0 = initial(a.case, grid, a.phi0)
     p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, area_constraint=a.kappa,
                diagnostics_every=a.every or c["every"], redistance_every=a.redistance_every,
                checkpoint_every_seconds=300.0)
