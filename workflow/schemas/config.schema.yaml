@@ -103,6 +103,10 @@ properties:
         description: time scale of that filter; each step applies it with strength min(1, dt / filter_time)
         type: number
         exclusiveMinimum: 0.0
+      redistance_every:
+        description: every this many steps phi becomes the signed distance of its zero set, the stretch carried into r0 (vesiflow.numerics.redistance; needs elastic_form variational); 0 = never, the paper's scheme (default)
+        type: integer
+        minimum: 0
       boundary:
         description: velocity boundary condition
         enum: [wall, periodic]
