@@ -165,3 +165,20 @@ def test_bad_input_is_refused():
         redistance.redistance(np.where(phi > 0.2, np.nan, phi), grid)
     with pytest.raises(ValueError, match="equal spacings"):
         redistance.signed_distance(np.zeros((16, 16, 8)), Grid((16, 16, 8)))
+
+
+@pytest.mark.parametrize("delta", ["renormalised", "eq21"])
+def test_the_r0_factor_keeps_the_energy_per_unit_area_pointwise(delta):
+    """The derivation of the module docstring: the stretching-energy density is
+    w = (W(s)/s) δ_ε with s = |∇φ|/r0, so with r̃0 = r0 |∇φ̃|/|∇φ| the density changes
+    pointwise only by the delta's ratio, w̃/w = δ̃_ε/δ_ε (round-off: 1e-12), for both delta forms."""
+    grid, phi, _, r0, _ = _case(24)
+    out = redistance.redistance(phi, grid, r0)
+    law = forces.LinearElasticLaw(1.0)
+    old = forces.MembraneGeometry(phi, grid, delta=delta)
+    new = forces.MembraneGeometry(out.phi, grid, delta=delta)
+    w_old = forces._elastic_density(old, law, r0, derivatives=False)
+    w_new = forces._elastic_density(new, law, out.r0, derivatives=False)
+    both = (old.delta_field > 1e-3 * old.delta_field.max()) & (new.delta_field > 1e-3 * new.delta_field.max())
+    assert both.sum() > 1000
+    np.testing.assert_allclose(w_new[both] / w_old[both], new.delta_field[both] / old.delta_field[both], rtol=1e-12)
