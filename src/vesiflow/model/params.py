@@ -60,6 +60,8 @@ _RANGES = {
     # timeacc (issue 18)
     "stabiliser_margin": (0.0, 1.0, False, True),
     "time_accuracy": (0.0, None, False, False),
+    # redistancing (issue 17)
+    "redistance_every": (0, None, True, False),
 }
 
 
@@ -132,6 +134,7 @@ class Params:
     where it was solved while g and dt have changed since by at most this relative amount
     (``‖g − g_ref‖/‖g_ref‖`` and ``|dt/dt_ref − 1|``), and solved afresh otherwise; 0 solves it
     every step (:meth:`vesiflow.model.stepping.Stepper._constraint_response`).
+
     Time accuracy (issue 18; :mod:`vesiflow.model.stepping`): ``stabiliser_symbol``
     ``"isotropic"`` (default: the term above at every wavenumber, which also slows the shape
     scale by ``1 + dt (s5 k³ + s3 k)``) or ``"selective"`` (the same term less its value at the
@@ -144,6 +147,11 @@ class Params:
     (:func:`vesiflow.model.stepping.shape_rate`), which then also bounds the step. Every run
     records what its stepping does to time scales in its attributes (``time_axis``,
     ``time_shape_slowdown``, ``time_dt_shape_rate``; :func:`vesiflow.model.stepping.time_scale_attrs`).
+
+    ``redistance_every``: every this many steps φ is replaced by the signed distance of its zero
+    set and r0 is multiplied by |∇φ̃|/|∇φ| near the membrane, so that the stretch |∇φ|/r0 is
+    carried over (:mod:`vesiflow.numerics.redistance`; needs ``elastic_form = "variational"``).
+    0 (default) = never: the paper's scheme (§3.1), in which |∇φ| carries the stretch.
     """
 
     Re: float = 0.01
@@ -185,6 +193,8 @@ class Params:
     stabiliser_symbol: str = "isotropic"
     stabiliser_margin: float = 0.25
     time_accuracy: float | None = None
+    # --- redistancing during the run (issue 17; vesiflow.numerics.redistance) ---
+    redistance_every: int = 0
 
     def __post_init__(self):
         for f in fields(self):
@@ -203,7 +213,7 @@ class Params:
                     raise ValueError(f"{f.name} must be set (no default of None)")
                 continue
             lo, hi, lo_inc, hi_inc = _RANGES[f.name]
-            integer = f.name in ("diagnostics_every", "max_steps", "checkpoint_every_steps")
+            integer = f.name in ("diagnostics_every", "max_steps", "checkpoint_every_steps", "redistance_every")
             if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and int(value) != value):
                 kind = "an integer" if integer else "a number"
                 raise ValueError(f"{f.name} must be {kind}, got {value!r}")
@@ -213,6 +223,10 @@ class Params:
             if not ok:
                 raise ValueError(f"{f.name} = {value!r} is out of range; allowed {_range_text(lo, hi, lo_inc, hi_inc)}")
             object.__setattr__(self, f.name, int(value) if integer else float(value))
+        if self.redistance_every and self.elastic_form != "variational":
+            raise ValueError(f"redistance_every = {self.redistance_every} needs elastic_form = 'variational' "
+                             f"(the stretch is carried over into its reference stretch r0), got elastic_form = "
+                             f"{self.elastic_form!r}; set redistance_every = 0")
 
     def to_dict(self) -> dict:
         return asdict(self)
