@@ -1,16 +1,21 @@
-# Default sweep: oblate (7 target reduced volumes) and prolate (5) spheroids at the membrane area
-# of a sphere of radius R0 = 0.2, 32^3 cells on [0,1]^3, the paper's parameters, stabilised time
-# steps (dt = 2.3e-4 at 32^3, 100x the explicit bending limit) to t = 0.05, about ten relaxation
-# times Wc R0^3 / alpha. Oblate tau = 0.60 (5 cells thick at 32^3) blows up at t = 0.019 and
-# tau = 0.55 (3.9 cells) is too thin: both are left out (run them at 48^3 or more).
+# Default sweep: oblate (5 target reduced volumes) and prolate (5) spheroids at the membrane area
+# of a sphere of radius R0 = 0.2, and two discocytes (the oblate branch's own equilibrium profile,
+# vesiflow.model.shapes.discocyte) at R0 = 0.3, 32^3 cells on [0,1]^3, the paper's parameters,
+# stabilised time steps (dt = 2.3e-4 at 32^3, 100x the explicit bending limit) to t = 0.05, about
+# ten relaxation times Wc R0^3 / alpha at R0 = 0.2. The oblate spheroids at tau = 0.65 and 0.70 are
+# refused at 32^3 (rim curvature radius c^2/a = 0.70 and 0.88 cells < 1): the discocytes at those tau
+# replace them. Oblate tau = 0.60 and 0.55 are left out (run them at 48^3 or more).
 # The global area constraint keeps tau, the sweep's variable, where the case put it.
 grid:
   n: 32
 sweep:
-  oblate: [0.65, 0.70, 0.75, 0.80, 0.85, 0.90, 0.95]
+  oblate: [0.75, 0.80, 0.85, 0.90, 0.95]
   prolate: [0.75, 0.80, 0.85, 0.90, 0.95]
+  discocyte: [0.65, 0.70]
 shape:
   equivalent_radius: 0.2
+  family_radius:
+    discocyte: 0.3   # 3.7 / 5.0 cells across the dimpled centre at 32^3 (2.4 / 3.3 cells at R0 = 0.2)
 model:              # vesiflow.model.params.Params; omitted keys take the paper's values
   Re: 0.01
   We: 1.0e-4

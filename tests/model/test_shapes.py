@@ -551,6 +551,7 @@ def test_thin_parts_raise_or_warn():
         shapes.ellipsoid(g, a=0.3, b=0.3, c=0.07)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=".*curvature radius")  # c^2/a = 1.07 cells (tested below)
         shapes.ellipsoid(g, a=0.3, b=0.3, c=0.1)            # 6.4 cells: silent
     with pytest.raises(ValueError, match=r"neck diameter 2w"):
         shapes.dumbbell(g, alpha=0.25, w=0.04, r=0.15)
@@ -560,10 +561,11 @@ def test_thin_parts_raise_or_warn():
         shapes.torus(g, R=0.12, r=0.1)
     with pytest.raises(ValueError, match="thinnest"):
         shapes.oblate(g, tau=0.55)                           # 2.318 cells at N = 32
-    with pytest.warns(UserWarning, match="thinnest"):
-        shapes.prolate(g, tau=0.55)                          # 3.295 cells
-    with pytest.warns(UserWarning, match="thinnest"):
-        shapes.oblate(Grid(64), tau=0.55)                    # 4.637 cells
+    # 3.295 and 4.637 cells across, but their poles / rim (a^2/c, c^2/a) span 0.25 / 0.36 cells
+    with pytest.warns(UserWarning, match="thinnest"), pytest.raises(ValueError, match="curvature radius"):
+        shapes.prolate(g, tau=0.55)
+    with pytest.warns(UserWarning, match="thinnest"), pytest.raises(ValueError, match="curvature radius"):
+        shapes.oblate(Grid(64), tau=0.55)
 
 
 # =====================================================================================
@@ -630,3 +632,140 @@ def test_redistance_checks_and_identity_on_a_distance():
         shapes.redistance(bad, g)
     with pytest.raises(ValueError, match="order"):
         shapes.redistance(ex, g, order=3)
+
+
+# =====================================================================================
+# curvature radius in cells; the revolved equilibrium families
+# =====================================================================================
+def test_curvature_radius_of_known_shapes_in_cells():
+    g = Grid(64)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        _, sph = shapes.sphere(g, radius=0.2, info=True)
+        _, obl = shapes.ellipsoid(g, a=0.3, b=0.3, c=0.15, info=True)
+        _, pro = shapes.ellipsoid(g, a=0.15, b=0.15, c=0.3, info=True)
+    assert sph.min_curvature_radius == 0.2 and sph.curvature_cells == pytest.approx(0.2 * 64, rel=1e-15)
+    assert obl.min_curvature_radius == pytest.approx(0.15 ** 2 / 0.3, rel=1e-15)   # rim, c^2/a
+    assert pro.min_curvature_radius == pytest.approx(0.15 ** 2 / 0.3, rel=1e-15)   # poles, a^2/c
+    assert obl.curvature_cells == pytest.approx(0.075 * 64, rel=1e-14)
+    assert "shape_curvature_cells" in obl.to_attrs()
+    # the revolved profile's radius from its spectral curvatures: the sphere (tau = 1) is R0
+    disc = shapes.geometry("discocyte", tau=1.0, R0=0.2)
+    assert disc.min_curvature_radius == pytest.approx(0.2, rel=1e-9)
+    assert disc.thickness == pytest.approx(0.4, rel=1e-6)
+    assert disc.area == pytest.approx(4 * math.pi * 0.04, rel=1e-12) and disc.tau == pytest.approx(1.0, abs=1e-12)
+
+
+def test_curvature_radius_refused_or_warned():
+    """Measured (bench/curvature_cells.py): the discrete energy of an oblate spheroid is 13-19 %
+    low below 1 cell of rim radius; about 1 % at 3 cells."""
+    g = Grid(32)
+    with pytest.raises(ValueError, match=r"curvature radius of the oblate .* spans 0\.70\d cells < 1"):
+        shapes.oblate(g, tau=0.65, R0=0.2)                    # c^2/a = 0.70 cells
+    with pytest.warns(UserWarning, match=r"curvature radius of the oblate .* spans 1\.72\d cells < 3"):
+        shapes.oblate(g, tau=0.85, R0=0.2)
+    with pytest.warns(UserWarning, match=r"curvature radius of the ellipsoid .* spans 0\.914 cells"):
+        shapes.ellipsoid(g, **PAPER_ELL)                      # explicit shapes: warned, not refused
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        shapes.oblate(Grid(64), tau=0.95, R0=0.2)             # 6.2 cells: silent
+        shapes.dumbbell(Grid(64), **PAPER_DB)                 # creases are not checked
+
+
+def _profile_quadrature(shape, n=40001):
+    """Area, volume of the revolved polyline through the profile (trapezoidal, O(h^2) ~ 1e-9)."""
+    p = shape.profile(n, centred=True)
+    r, z = p["rho"], p["z"]
+    ds = np.hypot(np.diff(r), np.diff(z))
+    area = np.sum(np.pi * (r[1:] + r[:-1]) * ds)                # frusta
+    vol = -np.sum(np.pi * (r[1:] ** 2 + r[1:] * r[:-1] + r[:-1] ** 2) / 3 * np.diff(z))
+    return area, abs(vol)
+
+
+@pytest.mark.parametrize("name,tau,n", [("discocyte", 0.62, 64), ("discocyte", 0.8, 32), ("stomatocyte", 0.62, 64)])
+def test_revolved_families_geometry(name, tau, n):
+    from vesiflow.model import _revolved
+    from vesiflow.numerics import integrals, mesh
+
+    g = Grid(n)
+    R0 = 0.2
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        phi, info = shapes.family(name, g, tau, R0=R0, info=True)
+    assert info.family == name and info.kind == "revolved" and info.target_tau == tau
+    assert info.tau == pytest.approx(tau, abs=1e-10)
+    # area and volume against an independent quadrature of the revolved profile polyline
+    area, vol = _profile_quadrature(_revolved.equilibrium(name, tau))
+    assert info.area == pytest.approx(area * R0 ** 2, rel=1e-7)
+    assert info.volume == pytest.approx(vol * R0 ** 3, rel=1e-7)
+    assert info.R0 == pytest.approx(R0, rel=1e-12)
+    # the level set is that surface: marching-cubes tau within the chord bias (1.3e-3 at 32^3 on
+    # a sphere, module mesh) times the curvature excess of these shapes
+    s, v = mesh.area_volume(phi, g)
+    assert integrals.tau_from_area_volume(s, v) == pytest.approx(tau, abs=4e-3)
+    assert info.curvature_cells == pytest.approx(info.min_curvature_radius * n, rel=1e-14)
+    # the smallest curvature radius against circles through three points of a fine polyline
+    p = _revolved.equilibrium(name, tau).profile(20001)
+    r, z = p["rho"], p["z"]
+    a = np.hypot(r[2:] - r[1:-1], z[2:] - z[1:-1])
+    b = np.hypot(r[1:-1] - r[:-2], z[1:-1] - z[:-2])
+    c = np.hypot(r[2:] - r[:-2], z[2:] - z[:-2])
+    cross = np.abs((r[1:-1] - r[:-2]) * (z[2:] - z[:-2]) - (z[1:-1] - z[:-2]) * (r[2:] - r[:-2]))
+    radius_m = a * b * c / np.maximum(2 * cross, 1e-300)      # meridional (circumradius)
+    nrho = np.abs(np.sin(p["psi"][1:-1]))
+    radius_p = np.where(nrho > 1e-3, r[1:-1] / np.maximum(nrho, 1e-300), np.inf)   # parallel
+    assert info.min_curvature_radius == pytest.approx(R0 * min(radius_m.min(), radius_p.min()), rel=1e-4)
+    # the signed distance: against brute force to the dense polyline at random points near it
+    rng = np.random.default_rng(7)
+    idx = rng.choice(phi.size, 400, replace=False)
+    near = np.flatnonzero(np.abs(phi.ravel()) < 3 * g.dx)
+    idx = np.concatenate([idx, rng.choice(near, 400, replace=False)])
+    X, Y, Z = (a.ravel()[idx] for a in g.mesh())
+    pr = np.hypot(X - 0.5, Y - 0.5) / R0
+    pz = (Z - 0.5) / R0
+    # distance to the polyline's segments (its chord error kappa h^2/8 ~ 1e-9 R0 at h = 1.6e-4 R0)
+    sr, sz = np.diff(r), np.diff(z)
+    u = np.clip(((pr[:, None] - r[None, :-1]) * sr + (pz[:, None] - z[None, :-1]) * sz) / (sr * sr + sz * sz), 0, 1)
+    d = np.sqrt(((pr[:, None] - r[None, :-1] - u * sr) ** 2 + (pz[:, None] - z[None, :-1] - u * sz) ** 2).min(axis=1))
+    # the level set's own polyline (spacing <= dx/16) is a chord at most h^2 / (8 r_min) inside
+    chord = (g.dx / 16) ** 2 / (8 * info.min_curvature_radius)
+    np.testing.assert_allclose(np.abs(phi.ravel()[idx]), d * R0, rtol=0, atol=chord + 1e-9)
+
+
+def test_discocyte_is_the_equilibrium_and_stomatocyte_checks():
+    from vesiflow.model import _revolved
+
+    # tau 0.60: biconcave, its centre is the thinnest part; the spheroid's rim is 3.5x sharper
+    geo = shapes.geometry("discocyte", tau=0.6, R0=1.0)
+    assert geo.min_curvature_radius > 3 * shapes.geometry("oblate", tau=0.6, R0=1.0).min_curvature_radius
+    assert "wall" in geo.thinnest_feature
+    assert _revolved.geometry("discocyte", 0.6)["energy"] == pytest.approx(1.95568, abs=1e-5)
+    # the stomatocyte's thinnest part is its mouth, refused where it spans < 3 cells
+    with pytest.raises(ValueError, match=r"stomatocyte \(narrowest gap .*\) spans 2\.37\d cells < 3"):
+        shapes.stomatocyte(Grid(48), tau=0.6, R0=0.2)
+    with pytest.raises(ValueError, match=r"outside the range of the stomatocyte family"):
+        shapes.geometry("stomatocyte", tau=0.8)
+    with pytest.raises(ValueError, match=r"method must be 'exact'"):
+        shapes.geometry("discocyte", tau=0.9, R0=0.2).level_set(Grid(32), method="fmm")
+    with pytest.raises(ValueError, match=r"perturbation must satisfy"):
+        shapes.discocyte(Grid(32), tau=0.9, R0=0.2, perturbation=0.5)
+
+
+def test_discocyte_perturbation_is_seeded_and_second_order_in_volume():
+    from vesiflow.numerics import mesh
+
+    g = Grid(32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        base = shapes.discocyte(g, tau=0.9, R0=0.25)
+        a, ia = shapes.discocyte(g, tau=0.9, R0=0.25, perturbation=0.02, mode=2, seed=3, info=True)
+        b = shapes.discocyte(g, tau=0.9, R0=0.25, perturbation=0.02, mode=2, seed=3)
+        c = shapes.discocyte(g, tau=0.9, R0=0.25, perturbation=0.02, mode=2, seed=4)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c) and ia.params["phase"] != 0.0
+    # mode 2 is symmetric under the half turn about the axis (x, y) -> (-x, -y)
+    np.testing.assert_allclose(a, a[::-1, ::-1, :], atol=1e-12)
+    # displacement up to 0.02 R0 = 0.16 cells; first-order volume change cancels over theta
+    assert np.abs(a - base).max() == pytest.approx(0.02 * 0.25, rel=0.05)
+    v0, v1 = mesh.area_volume(base, g)[1], mesh.area_volume(a, g)[1]
+    assert abs(v1 / v0 - 1) < 2e-3

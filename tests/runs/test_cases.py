@@ -74,3 +74,18 @@ def test_explicit_paper_cases_from_config():
     np.testing.assert_array_equal(phi, shapes.ellipsoid(ell.grid(), 0.35, 0.35, 0.1))
     with pytest.raises(ValueError, match="needs exactly the parameters"):
         CaseSpec.explicit("x", "ellipsoid", 32, a=0.3, b=0.3)
+
+
+def test_family_radius_and_the_revolved_families(tmp_path):
+    config = {"grid": {"n": 32}, "sweep": {"discocyte": [0.7], "prolate": [0.9]},
+              "shape": {"equivalent_radius": 0.2, "family_radius": {"discocyte": 0.3}}}
+    disc, pro = cases_from_config(config)
+    assert disc.id == "discocyte-tau0.700-n32" and disc.equivalent_radius == 0.3
+    assert pro.equivalent_radius == 0.2
+    with pytest.warns(UserWarning):                        # the prolate's poles: 2.5 cells of radius
+        write_initial_shape(pro, tmp_path / "p.nc")
+    write_initial_shape(disc, tmp_path / "d.nc")           # 5.0 cells thick, radius 3.3 cells
+    ds = xr.load_dataset(tmp_path / "d.nc")
+    assert float(ds.curvature_cells) == pytest.approx(0.3401 * 0.3 * 32, rel=1e-3)
+    assert float(ds.tau_exact) == pytest.approx(0.7, abs=1e-10)
+    assert ds.attrs["shape_kind"] == "revolved" and ds.curvature_cells.attrs["long_name"]

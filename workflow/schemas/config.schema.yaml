@@ -18,7 +18,7 @@ properties:
     type: object
     additionalProperties: false
     patternProperties:
-      "^(oblate|prolate|dumbbell)$":
+      "^(oblate|prolate|dumbbell|discocyte|stomatocyte)$":
         type: array
         minItems: 0
         uniqueItems: true
@@ -47,6 +47,15 @@ properties:
         type: number
         exclusiveMinimum: 0.0
         maximum: 0.5
+      family_radius:
+        description: equivalent radius R0 of one family's cases, overriding equivalent_radius (e.g. a larger R0 for the thin-centred discocytes and narrow-mouthed stomatocytes)
+        type: object
+        additionalProperties: false
+        patternProperties:
+          "^(oblate|prolate|dumbbell|discocyte|stomatocyte)$":
+            type: number
+            exclusiveMinimum: 0.0
+            maximum: 0.5
     default: {}
   model:
     description: physical parameters of the model (paper section 3.1); defaults are the paper's

@@ -14,7 +14,7 @@ from vesiflow.runs.io import provenance, write_netcdf
 __all__ = ["shapes_table", "write_shapes_table", "case_summary", "write_case_summary", "sweep_dataset", "write_sweep"]
 
 _SCALARS = ("tau_exact", "tau_discrete", "area_exact", "area_discrete", "volume_exact", "volume_discrete",
-            "energy", "thinnest_cells")
+            "energy", "thinnest_cells", "curvature_cells")
 
 
 def shapes_table(paths: Sequence[str | Path]) -> xr.Dataset:
@@ -26,8 +26,10 @@ def shapes_table(paths: Sequence[str | Path]) -> xr.Dataset:
         with xr.open_dataset(path) as ds:
             ny = ds.sizes["y"]
             mid = ds.phi.isel(y=[(ny - 1) // 2, ny // 2]).mean("y")  # the plane y = box centre
+            # (an init.nc of an older version lacks curvature_cells: NaN)
             rows.append((ds.attrs["case"], ds.attrs["family"], float(ds.attrs["tau_target"]),
-                         {name: (float(ds[name]), dict(ds[name].attrs)) for name in _SCALARS},
+                         {name: (float(ds[name]), dict(ds[name].attrs)) if name in ds else
+                          (np.nan, {"long_name": name.replace("_", " "), "units": "1"}) for name in _SCALARS},
                          mid.astype(np.float32).load(), ds.x.load(), ds.z.load()))
     if not rows:
         raise ValueError("shapes_table needs at least one init.nc file")

@@ -10,6 +10,8 @@ with **φ < 0 inside**, centred in the box unless ``center=`` is given::
     phi = shapes.oblate(grid, tau=0.7)                         # families: target τ, area 4πR0²
     phi = shapes.prolate(grid, tau=0.8)                        # long axis along z
     phi = shapes.dumbbell_family(grid, tau=0.75)               # = shapes.family("dumbbell", grid, 0.75)
+    phi = shapes.discocyte(grid, tau=0.6)                      # the oblate branch's own equilibrium
+    phi = shapes.stomatocyte(grid, tau=0.58)                   # the stomatocyte branch's equilibrium
     phi, info = shapes.oblate(grid, tau=0.7, info=True)        # info: ShapeInfo
 
 Distances
@@ -23,7 +25,9 @@ distance is exact to round-off:
 * ellipsoid (triaxial): closest-point root per grid point, Eberly's robust bisection
   (:mod:`vesiflow.model._distance`);
 * dumbbell: the 2-D distance, in the meridian half-plane, to the generating profile
-  (arc – neck segment – arc), sign from the union test.
+  (arc – neck segment – arc), sign from the union test;
+* discocyte, stomatocyte: the 2-D distance to a polyline through the spectral equilibrium
+  profile (spacing ≤ Δx/16, :meth:`vesiflow.model.reference.AxisymmetricShape.level_set`).
 
 ``method="fmm"`` reproduces the paper's procedure: the raw implicit function (for the
 ellipsoid ``((x−x0)/a)² + ((y−y0)/b)² + ((z−z0)/c)² − 1``, for the dumbbell
@@ -54,6 +58,19 @@ least 2ε + 2 cells at N = 32 (the binding member is the prolate at τ = 0.55, h
 (0, 1] (τ = 1 is the sphere), dumbbell family (0, 0.850838) — the upper end is two balls
 whose union has closed the neck (α = sqrt(r² − w²)). See :func:`family_range`.
 
+``discocyte`` and ``stomatocyte`` start from the axisymmetric equilibrium itself
+(:mod:`vesiflow.model.reference`, Seifert–Berndl–Lipowsky): the oblate branch's profile (an oblate
+ellipsoid-like shape above τ ≈ 0.65, a biconcave discocyte below, to its pole contact near
+τ ≈ 0.503) or the stomatocyte branch's (below its fold near τ ≈ 0.661), scaled to area 4π R0²
+and revolved about z; optionally displaced along the normal by a small off-axisymmetric mode
+``perturbation · R0 · min(ρ/ρ_max, 1)^m cos(mθ + θ0)`` with a seeded phase θ0. Where the spheroid
+of the same τ has a rim far sharper than the equilibrium's (τ = 0.60: curvature radius c²/a =
+0.088 R0 against the discocyte's 0.306 R0), these start where the grid can represent the shape
+(but the discocyte's dimpled centre is thin: 0.25 R0 across at τ = 0.60, 0.12 R0 at 0.55).
+Their area, volume and τ come from the profile's quadrature (the perturbation changes them at
+second order in its amplitude; ``info`` gives the axisymmetric values); computing the profile
+takes ~10–20 s (continuation from the sphere or the stomatocyte seed), cached per process.
+
 Checks
 ------
 Each shape must fit inside the box with at least 2ε (ε = 1.5 Δx, the delta's half-width)
@@ -61,6 +78,17 @@ between its bounding box and the walls, else ``ValueError("shape does not fit in
 …")``. Its thinnest part (:attr:`ShapeInfo.thickness`) must span at least 3 cells (below
 that the delta bands of both sides, 2ε = 3 cells each, overlap completely): ``ValueError``;
 a ``UserWarning`` below 6 cells (the bands overlap partly).
+
+Its smallest principal curvature radius (:attr:`ShapeInfo.min_curvature_radius`, in cells
+:attr:`ShapeInfo.curvature_cells`) must span at least :data:`MIN_CURVATURE_CELLS` = 1 cell for
+the families at a target τ (``ValueError``: choose a finer grid or the discocyte family), and
+:data:`WARN_CURVATURE_CELLS` = 3 cells for every shape (``UserWarning``); an explicit primitive
+below 1 cell is only warned about (the paper's ellipsoid is 0.91 cells at 32³). The thresholds are
+measured (``python bench/curvature_cells.py``): the discrete energy e_h of exact spheroids
+against the exact e is −0.9…−1.3 % at 3.1–3.4 cells (N = 32–64), −2…−3 % at 2.0–2.6 cells, −10 %
+at 1.3–1.4 cells and −13…−19 % below 1.1 cells for the oblate rim (c²/a); the prolate poles
+(a²/c) are milder (−1.1 % at 3.4 cells, −4.7 % at 1.2). Creases (the dumbbell's neck junctions,
+radius 0) are not checked: the dumbbell's profile is only C⁰ there at every resolution.
 """
 
 from __future__ import annotations
@@ -76,7 +104,7 @@ from scipy.special import elliprg
 
 from vesiflow._checks import finite, positive_finite
 from vesiflow.grid import Grid
-from vesiflow.model import _distance
+from vesiflow.model import _distance, _revolved
 
 __all__ = [
     "ShapeInfo",
@@ -87,6 +115,8 @@ __all__ = [
     "EPS_CELLS",
     "MIN_THIN_CELLS",
     "WARN_THIN_CELLS",
+    "MIN_CURVATURE_CELLS",
+    "WARN_CURVATURE_CELLS",
     "sphere",
     "ellipsoid",
     "torus",
@@ -94,6 +124,8 @@ __all__ = [
     "oblate",
     "prolate",
     "dumbbell_family",
+    "discocyte",
+    "stomatocyte",
     "family",
     "family_range",
     "geometry",
@@ -120,9 +152,16 @@ EPS_CELLS = 1.5
 MIN_THIN_CELLS = 2.0 * EPS_CELLS
 #: Thinnest part below this many cells: UserWarning (4ε: the two delta bands overlap).
 WARN_THIN_CELLS = 4.0 * EPS_CELLS
+#: Smallest curvature radius below this many cells: ValueError for the families at a target τ
+#: (the discrete energy of a spheroid is 13–19 % low there; module docstring).
+MIN_CURVATURE_CELLS = 1.0
+#: Smallest curvature radius below this many cells: UserWarning (energy error above ~1 %).
+WARN_CURVATURE_CELLS = 3.0
 
 _METHODS = ("exact", "fmm")
-_FAMILIES = ("oblate", "prolate", "dumbbell")
+_FAMILIES = ("oblate", "prolate", "dumbbell", "discocyte", "stomatocyte")
+#: The families that revolve a reference branch's equilibrium profile.
+_REVOLVED = tuple(_revolved.BRANCH)
 
 
 # =====================================================================================
@@ -135,10 +174,12 @@ class ShapeInfo:
     Attributes
     ----------
     family : the constructor: "sphere", "ellipsoid", "torus", "dumbbell", "oblate",
-        "prolate" or "dumbbell_family".
-    kind : the geometric primitive: "sphere", "ellipsoid", "torus" or "dumbbell".
+        "prolate", "dumbbell_family", "discocyte" or "stomatocyte".
+    kind : the geometric primitive: "sphere", "ellipsoid", "torus", "dumbbell" or "revolved"
+        (an equilibrium profile of :mod:`vesiflow.model.reference`).
     params : the actual parameters of ``kind`` after solving and scaling —
-        ``radius`` / ``a, b, c`` / ``R, r`` / ``alpha, w, r``.
+        ``radius`` / ``a, b, c`` / ``R, r`` / ``alpha, w, r`` / ``tau, R0, perturbation, mode,
+        phase``.
     center : the centre (x, y, z); None from :func:`geometry` unless given.
     area, volume : closed forms.
     tau : reduced volume (eq 28), ``V / ((4π/3)(S/4π)^{3/2})``.
@@ -150,6 +191,7 @@ class ShapeInfo:
     min_curvature_radius : smallest principal radius of curvature (0 at a crease, as at the
         dumbbell's neck junctions where ``min(φ1, φ2, φ3)`` is only continuous).
     thinnest_cells : ``thickness / grid.dx`` (None without a grid).
+    curvature_cells : ``min_curvature_radius / grid.dx`` (None without a grid).
     method : "exact" or "fmm" (None without a grid).
     redistancing : how φ was made a distance (None without a grid).
     target_tau : the τ asked of a family (None for the primitives).
@@ -171,6 +213,7 @@ class ShapeInfo:
     method: str | None = None
     redistancing: str | None = None
     target_tau: float | None = None
+    curvature_cells: float | None = None
 
     def level_set(self, grid: Grid, *, center=None, method: str = "exact", info: bool = False):
         """φ of this geometry on ``grid`` (centre: ``center``, else ``self.center``, else the
@@ -185,8 +228,8 @@ class ShapeInfo:
         """Flat netCDF-safe attributes (numbers, strings, float arrays); None fields omitted."""
         out: dict[str, Any] = {}
         for name in ("family", "kind", "area", "volume", "tau", "R0", "thickness",
-                     "thinnest_feature", "min_curvature_radius", "thinnest_cells", "method",
-                     "redistancing", "target_tau"):
+                     "thinnest_feature", "min_curvature_radius", "thinnest_cells", "curvature_cells",
+                     "method", "redistancing", "target_tau"):
             value = getattr(self, name)
             if value is not None:
                 out[prefix + name] = value
@@ -320,11 +363,28 @@ def _validate(kind: str, params: Mapping) -> dict:
                 f"dumbbell alpha must satisfy alpha > sqrt(r**2 - w**2) = {s!r} (else the neck "
                 f"is swallowed by the two balls), got alpha={alpha!r}")
         return {"alpha": alpha, "w": w, "r": r}
+    if kind == "revolved":
+        mode = params.get("mode", 2)
+        if isinstance(mode, bool) or not float(mode).is_integer() or not 1 <= mode <= 16:
+            raise ValueError(f"mode (of the perturbation) must be an integer in [1, 16], got {mode!r}")
+        amp = finite("perturbation", params.get("perturbation", 0.0))
+        if not 0.0 <= amp < 0.2:
+            raise ValueError(f"perturbation must satisfy 0 <= perturbation < 0.2 (a fraction of R0), got {amp!r}")
+        return {"tau": finite("tau", params["tau"]), "R0": positive_finite("R0", params["R0"]),
+                "perturbation": amp, "mode": float(int(mode)),
+                "phase": finite("phase", params.get("phase", 0.0))}
     raise ValueError(f"unknown shape {kind!r}")
 
 
-def _primitive_geometry(kind: str, p: Mapping) -> dict:
+def _primitive_geometry(kind: str, p: Mapping, family: str | None = None) -> dict:
     """area, volume, extent, thickness, thinnest_feature, min_curvature_radius."""
+    if kind == "revolved":
+        g = _revolved.geometry(family, p["tau"])
+        R0 = p["R0"]
+        return dict(area=g["area"] * R0 ** 2, volume=g["volume"] * R0 ** 3,
+                    extent=tuple(R0 * v + p["perturbation"] * R0 * (i < 2) for i, v in enumerate(g["extent"])),
+                    thickness=g["thickness"] * R0, thinnest_feature=g["thinnest_feature"],
+                    min_curvature_radius=g["min_curvature_radius"] * R0)
     if kind == "sphere":
         R = p["radius"]
         return dict(area=4.0 * math.pi * R * R, volume=4.0 / 3.0 * math.pi * R ** 3, extent=(R, R, R),
@@ -360,9 +420,10 @@ def _primitive_geometry(kind: str, p: Mapping) -> dict:
 
 
 def _make_info(kind, family, params, center, target_tau, grid=None, method=None) -> ShapeInfo:
-    g = _primitive_geometry(kind, params)
+    g = _primitive_geometry(kind, params, family)
     area, volume = g["area"], g["volume"]
     cells = None if grid is None else g["thickness"] / grid.dx
+    curv = None if grid is None else g["min_curvature_radius"] / grid.dx
     return ShapeInfo(
         family=family, kind=kind, params=dict(params),
         center=None if center is None else tuple(float(v) for v in center),
@@ -371,7 +432,7 @@ def _make_info(kind, family, params, center, target_tau, grid=None, method=None)
         thickness=float(g["thickness"]), thinnest_feature=g["thinnest_feature"],
         min_curvature_radius=float(g["min_curvature_radius"]), thinnest_cells=cells,
         method=method, redistancing=None if method is None else _REDISTANCING[kind][method],
-        target_tau=target_tau,
+        target_tau=target_tau, curvature_cells=curv,
     )
 
 
@@ -412,7 +473,16 @@ def family_range(name: str, *, w_over_r: float = PAPER_W_OVER_R) -> tuple[float,
     if name in ("dumbbell", "dumbbell_family"):
         k = _check_w_over_r(w_over_r)
         return (0.0, _tau_dumbbell(math.sqrt((1.0 - k) * (1.0 + k)), k))
+    if name in _REVOLVED:
+        return _REVOLVED_RANGE[name]
     raise ValueError(f"unknown family {name!r}: expected one of {_FAMILIES}")
+
+
+#: Where the reference branches exist (``python -m vesiflow.model.reference``: the oblate branch
+#: ends by pole contact at τ ≈ 0.503, the stomatocyte's at its fold at τ ≈ 0.661; the
+#: stomatocyte table starts at 0.5). :func:`vesiflow.model.reference.equilibrium_shape` decides
+#: near the ends.
+_REVOLVED_RANGE = {"discocyte": (0.503, 1.0), "stomatocyte": (0.5, 0.661)}
 
 
 def _check_tau(name: str, tau, lo: float, hi: float, hi_closed: bool) -> float:
@@ -460,6 +530,13 @@ def _family_params(name: str, tau, R0, w_over_r=PAPER_W_OVER_R) -> tuple[str, di
         al = brentq(lambda x: _tau_dumbbell(x, k) - t, s, a_hi, **_BRENT)
         lam = R0 * math.sqrt(4.0 * math.pi / dumbbell_geometry(al, k, 1.0)[0])
         return "dumbbell", {"alpha": lam * al, "w": lam * k, "r": lam}, t
+    if name in _REVOLVED:
+        lo, hi = _REVOLVED_RANGE[name]
+        t = finite("tau", tau)
+        if not lo <= t <= hi:
+            raise ValueError(f"tau = {t!r} is outside the range of the {name} family (its reference "
+                             f"branch exists for {lo} <= tau <= {hi})")
+        return "revolved", {"tau": t, "R0": R0, "perturbation": 0.0, "mode": 2.0, "phase": 0.0}, t
     raise ValueError(f"unknown family {name!r}: expected one of {_FAMILIES}")
 
 
@@ -475,6 +552,8 @@ _REDISTANCING = {
               "fmm": "fmm: scikit-fmm order 2 on ((rho - R)^2 + z^2)/r^2 - 1"},
     "dumbbell": {"exact": "exact: 2-D distance to the meridian profile",
                  "fmm": "fmm: scikit-fmm order 2 on min(phi1, phi2, phi3) (paper)"},
+    "revolved": {"exact": "exact: 2-D distance to a polyline through the spectral equilibrium profile "
+                          "(spacing <= dx/16), plus the normal displacement of the perturbation"},
 }
 
 
@@ -541,15 +620,41 @@ def _check_thin(info: ShapeInfo, stacklevel: int) -> None:
                       UserWarning, stacklevel=stacklevel + 1)
 
 
+def _check_curvature(info: ShapeInfo, stacklevel: int) -> None:
+    """ValueError (families at a target τ) below MIN_CURVATURE_CELLS, UserWarning below
+    WARN_CURVATURE_CELLS; creases (radius 0) are not checked."""
+    cells = info.curvature_cells
+    if info.min_curvature_radius <= 0.0:
+        return
+    msg = (f"the smallest curvature radius of the {info.family} ({info.min_curvature_radius:.6g}) spans "
+           f"{cells:.3f} cells")
+    if cells < MIN_CURVATURE_CELLS and info.target_tau is not None:
+        raise ValueError(
+            f"{msg} < {MIN_CURVATURE_CELLS:g}: the grid cannot represent its curvature (the discrete bending "
+            f"energy of such a spheroid is 13-19 % low); refine the grid, enlarge R0, or start from the "
+            f"discocyte family")
+    if cells < WARN_CURVATURE_CELLS:
+        warnings.warn(f"{msg} < {WARN_CURVATURE_CELLS:g}: its discrete bending energy is off by more than "
+                      f"~1 %", UserWarning, stacklevel=stacklevel + 1)
+
+
 def _build(kind, family, params, target_tau, grid, center, method, stacklevel):
     if not isinstance(grid, Grid):
         raise ValueError(f"grid must be a vesiflow.grid.Grid, got {type(grid).__name__}")
     method = _check_method(method)
+    if kind == "revolved" and method != "exact":
+        raise ValueError(f"method must be 'exact' for the {family} family (it has no implicit form to "
+                         f"redistance), got {method!r}")
     p = _validate(kind, params)
     c = _center(grid, center)
     inf = _make_info(kind, family, p, c, target_tau, grid, method)
     check_fit(grid, c, inf.extent)
     _check_thin(inf, stacklevel)
+    _check_curvature(inf, stacklevel)
+    if kind == "revolved":
+        phi = _revolved.level_set(family, p["tau"], p["R0"], grid, c, p["perturbation"], int(p["mode"]),
+                                  p["phase"])
+        return np.ascontiguousarray(phi, dtype=np.float64), inf
     x, y, z = _local(grid, c)
     if method == "exact":
         phi = _exact(kind, p, x, y, z)
@@ -615,11 +720,36 @@ def dumbbell_family(grid: Grid, tau: float, *, R0: float = DEFAULT_R0,
     return _out(*_build(kind, "dumbbell_family", p, t, grid, center, method, 3), info)
 
 
+def _revolved_family(name, grid, tau, R0, perturbation, mode, seed, center, info):
+    kind, p, t = _family_params(name, tau, R0)
+    p.update(perturbation=perturbation, mode=mode,
+             phase=_revolved.perturbation_phase(seed) if perturbation else 0.0)
+    return _out(*_build(kind, name, p, t, grid, center, "exact", 4), info)
+
+
+def discocyte(grid: Grid, tau: float, *, R0: float = DEFAULT_R0, perturbation: float = 0.0,
+              mode: int = 2, seed: int | None = 0, center=None, info: bool = False):
+    """The oblate branch's axisymmetric equilibrium at ``tau`` (a biconcave discocyte below
+    τ ≈ 0.65; ~[0.503, 1]), area 4π R0², axis along z, revolved from its spectral profile;
+    ``perturbation`` (a fraction of R0, default 0) displaces it along the normal by the
+    off-axisymmetric mode ``mode`` with a phase drawn from ``default_rng(seed)``."""
+    return _revolved_family("discocyte", grid, tau, R0, perturbation, mode, seed, center, info)
+
+
+def stomatocyte(grid: Grid, tau: float, *, R0: float = DEFAULT_R0, perturbation: float = 0.0,
+                mode: int = 2, seed: int | None = 0, center=None, info: bool = False):
+    """The stomatocyte branch's axisymmetric equilibrium at ``tau`` (a cup with an
+    invagination, below the fold at τ ≈ 0.661), area 4π R0², axis along z (the mouth at +z or
+    −z as the profile runs); ``perturbation``, ``mode``, ``seed`` as for :func:`discocyte`."""
+    return _revolved_family("stomatocyte", grid, tau, R0, perturbation, mode, seed, center, info)
+
+
 def family(name: str, grid: Grid, tau: float, **kwargs):
-    """``family("oblate" | "prolate" | "dumbbell", grid, tau, **kwargs)``: the family member at
-    ``tau``; keyword arguments as for :func:`oblate`, :func:`prolate`, :func:`dumbbell_family`."""
+    """``family("oblate" | "prolate" | "dumbbell" | "discocyte" | "stomatocyte", grid, tau,
+    **kwargs)``: the family member at ``tau``; keyword arguments as for :func:`oblate`,
+    :func:`prolate`, :func:`dumbbell_family`, :func:`discocyte`, :func:`stomatocyte`."""
     funcs = {"oblate": oblate, "prolate": prolate, "dumbbell": dumbbell_family,
-             "dumbbell_family": dumbbell_family}
+             "dumbbell_family": dumbbell_family, "discocyte": discocyte, "stomatocyte": stomatocyte}
     if name not in funcs:
         raise ValueError(f"unknown family {name!r}: expected one of {_FAMILIES}")
     return funcs[name](grid, tau, **kwargs)
@@ -634,6 +764,12 @@ def geometry(name: str, *, center=None, **params) -> ShapeInfo:
     :meth:`ShapeInfo.level_set` puts it on a grid.
     """
     c = None if center is None else _center(None, center)
+    if name in _REVOLVED:
+        extra = set(params) - {"tau", "R0"}
+        if "tau" not in params or extra:
+            raise ValueError(f"geometry({name!r}) needs tau= (and optionally R0=), got {sorted(params)}")
+        kind, p, t = _family_params(name, params["tau"], params.get("R0", DEFAULT_R0))
+        return _make_info(kind, name, p, c, t)
     if name in ("oblate", "prolate", "dumbbell_family"):
         if "tau" not in params:
             raise ValueError(f"geometry({name!r}) needs tau=")

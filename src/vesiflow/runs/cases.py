@@ -25,7 +25,7 @@ __all__ = ["CaseSpec", "cases_from_config", "initial_shape_dataset", "write_init
 log = logging.getLogger(__name__)
 
 #: Shape families a sweep can use (see :func:`vesiflow.model.shapes.family`).
-FAMILIES = ("oblate", "prolate", "dumbbell")
+FAMILIES = ("oblate", "prolate", "dumbbell", "discocyte", "stomatocyte")
 #: Shapes with explicit parameters a config may name under ``cases:``.
 EXPLICIT_SHAPES = {"ellipsoid": ("a", "b", "c"), "dumbbell": ("alpha", "w", "r")}
 
@@ -93,11 +93,13 @@ class CaseSpec:
 
 
 def cases_from_config(config: Mapping) -> list[CaseSpec]:
-    """The cases: each ``sweep`` family with each of its target τ values, then the explicit
-    shapes of ``cases``, all on the configured grid."""
+    """The cases: each ``sweep`` family with each of its target τ values (equivalent radius
+    ``shape.family_radius[family]``, else ``shape.equivalent_radius``), then the explicit shapes of
+    ``cases``, all on the configured grid."""
     n = config["grid"]["n"]
     radius = config.get("shape", {}).get("equivalent_radius", shapes.DEFAULT_R0)
-    cases = [CaseSpec(f, t, n, radius) for f, taus in config.get("sweep", {}).items() for t in taus]
+    per_family = config.get("shape", {}).get("family_radius", {})
+    cases = [CaseSpec(f, t, n, per_family.get(f, radius)) for f, taus in config.get("sweep", {}).items() for t in taus]
     for name, spec in config.get("cases", {}).items():
         spec = dict(spec)
         cases.append(CaseSpec.explicit(name, spec.pop("shape"), n, **spec))
@@ -112,7 +114,7 @@ def initial_shape_dataset(spec: CaseSpec) -> xr.Dataset:
 
     Variables: ``phi`` (x, y, z); scalars ``tau_exact``, ``area_exact``, ``volume_exact`` (closed
     forms), ``tau_discrete``, ``area_discrete``, ``volume_discrete``, ``energy`` (reduced bending
-    energy e = ∫H² dS/16π, discrete) and ``thinnest_cells``. Attributes: the case, the shape's
+    energy e = ∫H² dS/16π, discrete), ``thinnest_cells`` and ``curvature_cells``. Attributes: the case, the shape's
     parameters, the grid and provenance.
     """
     grid = spec.grid()
@@ -129,6 +131,8 @@ def initial_shape_dataset(spec: CaseSpec) -> xr.Dataset:
         "energy": (integrals.reduced_bending_energy(phi, grid),
                    "reduced bending energy e = integral of H^2 dS / 16 pi (discrete)", "1"),
         "thinnest_cells": (info.thinnest_cells, "grid cells across the thinnest part of the shape", "1"),
+        "curvature_cells": (info.curvature_cells, "smallest principal curvature radius of the shape in grid cells "
+                            "(0: a crease)", "1"),
     }
     for name, (value, long_name, units) in scalars.items():
         ds[name] = xr.Variable((), float(value), {"long_name": long_name, "units": units})
@@ -136,8 +140,9 @@ def initial_shape_dataset(spec: CaseSpec) -> xr.Dataset:
     ds.attrs.update({"case": spec.id, "family": spec.family, "tau_target": spec.tau,
                      "title": f"vesiflow initial shape {spec.id}"})
     ds.attrs.update(info.to_attrs())
-    log.info("%s: tau exact %.6f discrete %.6f, e %.5f, %.1f cells across the thinnest part",
-             spec.id, info.tau, float(ds.tau_discrete), float(ds.energy), info.thinnest_cells)
+    log.info("%s: tau exact %.6f discrete %.6f, e %.5f, %.1f cells across the thinnest part, smallest "
+             "curvature radius %.2f cells", spec.id, info.tau, float(ds.tau_discrete), float(ds.energy),
+             info.thinnest_cells, info.curvature_cells)
     return ds
 
 
