@@ -229,3 +229,38 @@ def test_filtered_long_run_to_t1_n32_keeps_the_energy_law(case):
     assert np.all(np.diff(e) <= 5e-4 * e[:-1]), np.max(np.diff(e) / e[:-1])
     assert e[-1] - e.min() < 2e-3 * e.min()
     assert e[-1] < (0.9 if case == "prolate" else 1.0) * e[0]
+
+
+def _stationary_params(t_end):
+    return {"time_stepping": "stabilised", "dt_gain": 100, "t_end": t_end, "diagnostics_every": 2,
+            "area_constraint": 1e6, "stationary_window": 0.02, "stationary_velocity": 0.2,
+            "stationary_rate": 0.02}
+
+
+def _criterion(ds, k, window=0.02, velocity=0.2, rate=0.02):
+    """The stationarity criterion at record k, recomputed from the run's own diagnostics."""
+    t = ds.time.values
+    j = np.flatnonzero(t <= t[k] - window)
+    if t[k] - t[0] < window or j.size == 0:
+        return False
+    sel = slice(j[-1], k + 1)
+    e, tau, u = ds.energy.values[sel], ds.reduced_volume_mesh.values[sel], ds.max_velocity.values[sel]
+    span = t[k] - t[j[-1]]
+    return (u.max() < velocity and np.ptp(e) / (abs(e[-1]) * span) < rate and np.ptp(tau) / span < rate
+            and e.size >= 3)
+
+
+def test_stationary_stop_and_the_time_cap():
+    """A near-sphere at 16^3 becomes stationary (max|u| falls below 0.2 within ~0.03 and e, tau change
+    by < 1e-3 per unit time); a tau = 0.9 prolate is still relaxing (max|u| 0.2-0.7 to t = 0.05,
+    measured) and runs to the cap with the same criterion."""
+    grid = Grid(16)
+    ds = simulate(shapes.ellipsoid(grid, 0.25, 0.25, 0.265), grid, _stationary_params(0.2), threads=1)
+    assert ds.attrs["stop_reason"] == "stationary"
+    assert float(ds.time[-1]) < 0.2
+    k = ds.sizes["time"] - 1
+    assert _criterion(ds, k) and not any(_criterion(ds, i) for i in range(k))   # the first time it holds
+    capped = simulate(_prolate(16), grid, _stationary_params(0.05), threads=1)
+    assert capped.attrs["stop_reason"] == "t_end"
+    np.testing.assert_allclose(float(capped.time[-1]), 0.05, rtol=1e-12)
+    assert not any(_criterion(capped, i) for i in range(capped.sizes["time"]))

@@ -187,6 +187,18 @@ properties:
         description: stop when |dE/dt|/E falls below this
         type: number
         exclusiveMinimum: 0.0
+      stationary_window:
+        description: stop as stationary when, over this window of time, max|u| < stationary_velocity and e and tau change by less than stationary_rate per unit time (omit for no such stop; t_end is then the only time limit)
+        type: number
+        exclusiveMinimum: 0.0
+      stationary_velocity:
+        description: the max|u| bound of the stationarity stop
+        type: number
+        exclusiveMinimum: 0.0
+      stationary_rate:
+        description: the bound on (max - min)/(e window) of e and (max - min)/window of tau of the stationarity stop
+        type: number
+        exclusiveMinimum: 0.0
       pinch_cells:
         description: stop when the thinnest part of the vesicle or the narrowest gap between two sheets is below this many cells (0 = never); a change of topology always stops
         type: number

@@ -8,6 +8,8 @@ from typing import Sequence
 import numpy as np
 import xarray as xr
 
+from vesiflow.analysis import shape
+from vesiflow.grid import Grid
 from vesiflow.runs.variables import VARIABLES
 from vesiflow.runs.io import provenance, write_netcdf
 
@@ -97,7 +99,8 @@ def case_summary(run: str | Path | xr.Dataset) -> xr.Dataset:
             long_name, units = VARIABLES[name]
             out[name] = ("time", np.full(ds.sizes["time"], np.nan), {"long_name": long_name, "units": units})
     out["stop_reason"] = ((), str(ds.attrs.get("stop_reason", "")), {
-        "long_name": "why the run stopped (t_end, max_steps, equilibrium, or a message 'pinch at step ...' or 'topology change at step ...')",
+        "long_name": "why the run stopped (stationary, t_end: the time cap, max_steps, equilibrium, or a message "
+                     "'pinch at step ...' or 'topology change at step ...')",
         "units": "1"})
     final = ds.isel(snapshot_time=-1).drop_vars("snapshot_time")
     out["phi_final"] = final.phi.astype(np.float32).assign_attrs(
@@ -121,9 +124,64 @@ def write_case_summary(run_path, path) -> None:
 #: t = 0, 2.3 cells across the rim, where the two delta bands overlap).
 TAU_ESTIMATES_TOL = 0.01
 
-#: the axisymmetric branch each family is compared with (the prolate branch continues to dumbbells)
-#: (explicit shapes: the paper's ellipsoid a = b > c is oblate)
-REFERENCE_BRANCH = {"oblate": "oblate", "prolate": "prolate", "dumbbell": "prolate", "ellipsoid": "oblate"}
+#: the axisymmetric branch each family starts on (the prolate branch continues to dumbbells;
+#: the paper's ellipsoid a = b > c is oblate); the comparison uses the relaxed shape's own class
+REFERENCE_BRANCH = {"oblate": "oblate", "prolate": "prolate", "dumbbell": "prolate", "ellipsoid": "oblate",
+                    "discocyte": "oblate", "stomatocyte": "stomatocyte"}
+#: reference profile points per case stored in sweep.nc (for the meridian figure)
+_PROFILE_POINTS = 257
+
+
+def grid_of(ds: xr.Dataset) -> Grid:
+    """The cell-centred grid of a dataset with coordinates x, y, z (first centre at lower + h/2)."""
+    spacing = tuple(float(ds[c][1] - ds[c][0]) for c in "xyz")
+    return Grid(tuple(ds.sizes[c] for c in "xyz"),
+                lower=tuple(float(ds[a][0]) - 0.5 * h for a, h in zip("xyz", spacing)),
+                upper=tuple(float(ds[a][-1]) + 0.5 * h for a, h in zip("xyz", spacing)))
+
+
+def _case_shape(d: xr.Dataset, table) -> dict:
+    """Class of the final shape, its reference energy and distance to the reference shape."""
+    from vesiflow.model import reference
+
+    grid = grid_of(d)
+    phi = d.phi_final.values.astype(np.float64)
+    cls = shape.classify(phi, grid)
+    tau = float(d.tau_mesh_final) if np.isfinite(float(d.tau_mesh_final)) else float(d.tau_final)
+    out = {"shape_class": cls["shape_class"], "moment_parameter": cls["moment_parameter"],
+           "axis": cls["axis"], "center": cls["center"], "tau": tau, "energy_reference": np.nan,
+           "max_cells": np.nan, "rms_cells": np.nan, "shift": np.nan, "flip": False,
+           "rho_ref": np.full(_PROFILE_POINTS, np.nan), "z_ref": np.full(_PROFILE_POINTS, np.nan)}
+    branch = cls["shape_class"]
+    if table is None or branch not in reference.BRANCHES or not np.isfinite(tau):
+        return out
+    try:
+        out["energy_reference"] = float(reference.branch_energy(branch, tau, table=table))
+        ref = reference.equilibrium_shape(branch, tau, table=table)
+    except ValueError:          # outside the branch (beyond its end or fold)
+        return out
+    p = ref.profile(_PROFILE_POINTS)
+    dist = shape.shape_distance(phi, grid, p["rho"], p["z"], cls["center"], cls["axis"])
+    out.update(max_cells=dist["max_cells"], rms_cells=dist["rms_cells"], shift=dist["shift"], flip=dist["flip"],
+               rho_ref=p["rho"] * dist["R0"], z_ref=p["z"] * dist["R0"])
+    return out
+
+
+def _crossing(tau_a, e_a, tau_b, e_b) -> float:
+    """τ where the piecewise-linear e(τ) of two sets of cases meet in their common range (NaN: none)."""
+    if len(tau_a) < 2 or len(tau_b) < 2:
+        return np.nan
+    ia, ib = np.argsort(tau_a), np.argsort(tau_b)
+    lo, hi = max(tau_a[ia][0], tau_b[ib][0]), min(tau_a[ia][-1], tau_b[ib][-1])
+    if not lo < hi:
+        return np.nan
+    t = np.linspace(lo, hi, 2001)
+    diff = np.interp(t, tau_a[ia], e_a[ia]) - np.interp(t, tau_b[ib], e_b[ib])
+    k = np.flatnonzero(np.sign(diff[:-1]) * np.sign(diff[1:]) < 0)
+    if k.size == 0:
+        return np.nan
+    i = k[-1]
+    return float(t[i] - diff[i] * (t[i + 1] - t[i]) / (diff[i + 1] - diff[i]))
 
 
 def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference=None) -> xr.Dataset:
@@ -133,9 +191,15 @@ def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference
     the final φ of every case (float32) and the mid-plane slices; ``tau_estimates_gap`` and
     ``band_resolved`` (:data:`TAU_ESTIMATES_TOL`). All cases share one grid.
 
-    With ``reference`` (the table of :func:`vesiflow.model.reference.tabulate_branches`, or its path)
-    it adds ``energy_reference``, the axisymmetric branch energy (:data:`REFERENCE_BRANCH`) at
-    each case's final τ (NaN outside the branch), and ``energy_excess`` = e_final / e_ref − 1."""
+    ``shape_class`` (prolate, oblate, stomatocyte, other) is computed from each final φ
+    (:func:`vesiflow.analysis.shape.classify`), not from the family. With ``reference`` (the table of
+    :func:`vesiflow.model.reference.tabulate_branches`, or its path) it adds ``energy_reference``,
+    the energy of the axisymmetric branch of that class at each case's final marching-cubes τ
+    (the regularised τ where the run has no mesh estimate; NaN outside the branch or for
+    ``other``), ``energy_excess`` = e_final / e_ref − 1, the distance of the zero set to the
+    reference shape (``shape_distance_max``, ``shape_distance_rms``, in cells, after alignment:
+    :func:`vesiflow.analysis.shape.shape_distance`) with the aligned reference meridian for the
+    figures, and the τ where the simulated classes' energies cross beside the reference's."""
     items = []
     for path in summaries:
         with xr.open_dataset(path) as ds:
@@ -159,6 +223,10 @@ def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference
         tau_target=("case", np.array([float(d.attrs["tau_target"]) for d in items]),
                     {"long_name": "target reduced volume of the initial shape (eq 28)", "units": "1"}),
     )
+    reasons = np.array([str(v) for v in out.stop_reason.values])
+    out["hit_time_cap"] = ("case", np.isin(reasons, ("t_end", "max_steps")).astype(np.int8), {
+        "long_name": "the run ended at its time or step cap, not stationary (stop_reason t_end or max_steps)",
+        "units": "1", "flag_values": np.array([0, 1], np.int8), "flag_meanings": "stopped_otherwise hit_cap"})
     gap = np.maximum(np.abs(out.tau_initial.values - out.tau_mesh_initial.values),
                      np.abs(out.tau_final.values - out.tau_mesh_final.values))
     out["tau_estimates_gap"] = ("case", gap, {
@@ -168,18 +236,73 @@ def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference
         "long_name": f"the two reduced-volume estimates agree within {TAU_ESTIMATES_TOL:g} (else the "
                      "delta band overlaps itself at a thin part or the level set is distorted, and the "
                      "case's e and tau are not reliable)", "units": "1"})
+    table = None
     if reference is not None:
-        from vesiflow.model.reference import branch_energy
-
         table = reference if isinstance(reference, xr.Dataset) else xr.load_dataset(reference)
-        e_ref = np.array([float(branch_energy(REFERENCE_BRANCH[f], t, table=table))
-                          if table.tau.min() <= t <= table.tau.max() else np.nan
-                          for f, t in zip(out.family.values, out.tau_final.values)])
+    cols = [_case_shape(d, table) for d in items]
+    col = lambda k: np.array([c[k] for c in cols])  # noqa: E731
+    out["shape_class"] = ("case", np.array([c["shape_class"] for c in cols], dtype=object), {
+        "long_name": "class of the final shape from its level set (moments of inertia and the concavity at the "
+                     "poles of its axis; vesiflow.analysis.shape.classify): " + ", ".join(shape.CLASSES),
+        "units": "1"})
+    out["moment_parameter"] = ("case", col("moment_parameter"), {
+        "long_name": "(l2 - l1)/(l3 - l1) of the eigenvalues l1 <= l2 <= l3 of the covariance of the enclosed "
+                     "region (0: elongated along its axis, 1: flattened)", "units": "1"})
+    out["shape_axis"] = (("case", "component"), np.stack(col("axis")), {
+        "long_name": "symmetry axis of the final shape (unit vector; the eigenvector whose eigenvalue stands apart)",
+        "units": "1"})
+    out["shape_center"] = (("case", "component"), np.stack(col("center")), {
+        "long_name": "centroid of the region enclosed by the final shape", "units": "1"})
+    out = out.assign_coords(component=("component", ["x", "y", "z"], {"long_name": "vector component",
+                                                                        "units": "1"}))
+    out["tau_compared"] = ("case", col("tau"), {
+        "long_name": "reduced volume at which the case is compared with the reference (final marching-cubes tau, "
+                     "else the regularised one)", "units": "1"})
+    if table is not None:
+        e_ref = col("energy_reference")
         out["energy_reference"] = ("case", e_ref, {
-            "long_name": "reduced bending energy of the axisymmetric minimiser (SBL 1991 branch of the family) "
-                         "at the final reduced volume", "units": "1"})
+            "long_name": "reduced bending energy of the axisymmetric minimiser (SBL 1991) on the branch of the "
+                         "final shape's class at tau_compared", "units": "1"})
         out["energy_excess"] = ("case", out.energy_final.values / e_ref - 1.0, {
-            "long_name": "relative excess of the relaxed energy over the axisymmetric branch", "units": "1"})
+            "long_name": "relative excess of the relaxed energy over the axisymmetric branch of its class", "units": "1"})
+        out["shape_distance_max"] = ("case", col("max_cells"), {
+            "long_name": "largest distance of the final zero set (marching-cubes vertices) to the axisymmetric "
+                         "reference shape of its class at tau_compared, after alignment (centroid, axis, shift)",
+            "units": "grid cells"})
+        out["shape_distance_rms"] = ("case", col("rms_cells"), {
+            "long_name": "root-mean-square distance of the final zero set to the aligned axisymmetric reference shape",
+            "units": "grid cells"})
+        out["shape_shift"] = ("case", col("shift"), {
+            "long_name": "shift along the (possibly reversed) axis of the best alignment", "units": "1"})
+        out["shape_flip"] = ("case", col("flip").astype(np.int8), {
+            "long_name": "the axis is reversed in the best alignment", "units": "1",
+            "flag_values": np.array([0, 1], np.int8), "flag_meanings": "kept reversed"})
+        out["reference_rho"] = (("case", "profile_point"), np.stack(col("rho_ref")), {
+            "long_name": "aligned reference meridian: distance from the axis (box units)", "units": "1"})
+        out["reference_z"] = (("case", "profile_point"), np.stack(col("z_ref")), {
+            "long_name": "aligned reference meridian: coordinate along the axis (box units)", "units": "1"})
+        resolved = out.band_resolved.values.astype(bool)
+        cls = out.shape_class.values
+        pairs = (("prolate", "oblate"), ("oblate", "stomatocyte"))
+        from vesiflow.model.reference import crossing
+
+        sim, ref = [], []
+        for a, b in pairs:
+            ia, ib = resolved & (cls == a), resolved & (cls == b)
+            sim.append(_crossing(col("tau")[ia], out.energy_final.values[ia], col("tau")[ib],
+                                 out.energy_final.values[ib]))
+            try:
+                ref.append(crossing(a, b, table, refine=False))
+            except ValueError:
+                ref.append(np.nan)
+        out = out.assign_coords(crossing=("crossing", [f"{a}/{b}" for a, b in pairs],
+                                          {"long_name": "pair of branches", "units": "1"}))
+        out["tau_crossing"] = ("crossing", np.array(sim), {
+            "long_name": "reduced volume where the relaxed energies of two classes cross (piecewise-linear in tau "
+                         "over the resolved cases; NaN: their tau ranges do not overlap or they do not cross)",
+            "units": "1"})
+        out["tau_crossing_reference"] = ("crossing", np.array(ref), {
+            "long_name": "reduced volume where the axisymmetric branches cross", "units": "1"})
         out["branch_energy"] = (("branch", "tau_reference"), table.energy.values, {
             "long_name": "reduced bending energy of the axisymmetric branches (Seifert, Berndl & Lipowsky 1991)",
             "units": "1"})

@@ -53,6 +53,9 @@ _RANGES = {
     "stabiliser_stretching": (0.0, None, True, False),
     "dt_gain": (1.0, None, True, False),
     "pinch_cells": (0.0, None, True, False),
+    "stationary_window": (0.0, None, False, False),
+    "stationary_velocity": (0.0, None, False, False),
+    "stationary_rate": (0.0, None, False, False),
 }
 
 
@@ -120,6 +123,14 @@ class Params:
     marching-cubes area drifts 4× more (−1.36 % against −0.33 % at t = 1.6, τ 0.6585 against
     0.6479 from 0.6436): the discrete area it holds exactly is aliased on the grid. In the
     default sweep (32³) it leaves no case resolved (marching-cubes area drift 1.7–6.1 %).
+
+    ``stationary_window`` (time, default None: off), ``stationary_velocity``, ``stationary_rate``:
+    the run stops as stationary (``stop_reason`` "stationary") at the first diagnostics record
+    where the records of the last ``stationary_window`` of time (at least 3, spanning the whole
+    window) all have max|u| < ``stationary_velocity`` and both the reduced energy e and τ (the
+    marching-cubes τ where finite, else the regularised one) vary over the window by less than
+    ``stationary_rate`` per unit time, relative for e: ``(max e − min e) / (e · window)`` and
+    ``(max τ − min τ) / window``. Else ``t_end`` is a time cap (``stop_reason`` "t_end").
     """
 
     Re: float = 0.01
@@ -155,6 +166,10 @@ class Params:
     pinch_cells: float = 1.0
     net_force: str = "removed"
     area_gradient: str = "shape"
+    # --- stationarity stop (sweep helper; runs/simulate.py _stationary): off while the window is None ---
+    stationary_window: float | None = None
+    stationary_velocity: float = 1e-2
+    stationary_rate: float = 1e-2
 
     def __post_init__(self):
         for f in fields(self):

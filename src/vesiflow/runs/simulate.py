@@ -7,7 +7,9 @@ decide for themselves when to act; nothing is written inline.
 
 Stopping: at ``t_end``, after ``max_steps``, or, when ``equilibrium_tol`` is set, once the
 relative rate of change of the total energy over the last diagnostics interval,
-``|ΔE| / (E Δt)``, falls below it; and when the membrane pinches (its thinnest part or a gap
+``|ΔE| / (E Δt)``, falls below it; when ``stationary_window`` is set, once the shape is
+stationary over that window (max|u|, e and τ: :meth:`DiagnosticsRecorder.stationary`,
+``stop_reason`` "stationary"; ``t_end`` is then the time cap); and when the membrane pinches (its thinnest part or a gap
 below ``pinch_cells`` cells) or changes topology (:meth:`DiagnosticsRecorder.topology_stop`):
 the run then ends normally with the message in ``stop_reason`` ("pinch at step …" or
 "topology change at step …") and a warning in the log. A non-finite field or a velocity above
@@ -145,6 +147,28 @@ class DiagnosticsRecorder(Observer):
         e0, e1 = self.rows[-2]["total_energy"], self.rows[-1]["total_energy"]
         dt = self.times[-1] - self.times[-2]
         return abs(e1 - e0) / (abs(e1) * dt) if dt > 0 and e1 != 0 else math.inf
+
+    def stationary(self, window: float, velocity: float, rate: float) -> bool:
+        """True when the records of the last ``window`` of time (at least 3, the oldest at least
+        ``window`` before the last) all have max|u| < ``velocity`` and e and τ vary over them by
+        less than ``rate`` per unit time (e relative to its last value; τ the marching-cubes one
+        where finite, else the regularised one)."""
+        if len(self.times) < 3 or self.times[-1] - self.times[0] < window:
+            return False
+        t_last = self.times[-1]
+        k = len(self.times) - 1
+        while k > 0 and self.times[k] > t_last - window:
+            k -= 1
+        rows = self.rows[k:]
+        if len(rows) < 3:
+            return False
+        if max(r["max_velocity"] for r in rows) >= velocity:
+            return False
+        e = [r["energy"] for r in rows]
+        tau = [r["reduced_volume_mesh"] if math.isfinite(r["reduced_volume_mesh"]) else r["reduced_volume"]
+               for r in rows]
+        span = t_last - self.times[k]
+        return (max(e) - min(e)) / (abs(e[-1]) * span) < rate and (max(tau) - min(tau)) / span < rate
 
     def topology_stop(self, pinch_cells: float) -> str:
         """Why the membrane can no longer be trusted, from the last record ("" if it can): the
@@ -407,6 +431,13 @@ def _loop(stepper, state, params, watchers, diag, flag, saver):
         if (params.equilibrium_tol is not None and state.step % params.diagnostics_every == 0
                 and diag.relative_energy_rate() < params.equilibrium_tol):
             reason = "equilibrium"
+            break
+        if (params.stationary_window is not None and state.step % params.diagnostics_every == 0
+                and diag.stationary(params.stationary_window, params.stationary_velocity, params.stationary_rate)):
+            reason = "stationary"
+            log.info("stationary at step %d, t = %.6g: max|u| < %g and e, tau rates < %g over the last %g",
+                     state.step, state.t, params.stationary_velocity, params.stationary_rate,
+                     params.stationary_window)
             break
         if state.step % params.diagnostics_every == 0:
             message = diag.topology_stop(params.pinch_cells)
