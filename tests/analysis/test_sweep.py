@@ -62,6 +62,10 @@ def test_sweep_dataset_orders_and_aligns_cases(summaries):
                                prolate.energy.values[[0, -1]], rtol=1e-12)
     np.testing.assert_array_equal(sweep.phi_final.sel(case="prolate-tau0.900-n16"), prolate.phi_final)
     assert list(sweep.stop_reason.values) == ["t_end", "t_end"]
+    np.testing.assert_array_equal(sweep.hit_time_cap, [1, 1])
+    # classified from the final phi (the 16^3 oblate tau = 0.9 stays oblate by t = 1e-4)
+    assert list(sweep.shape_class.values) == ["oblate", "prolate"]
+    assert sweep.shape_axis.dims == ("case", "component")
 
 
 def test_figures_from_the_sweep(summaries, tmp_path):
@@ -77,11 +81,21 @@ def test_sweep_with_reference_branches(summaries):
     table = tabulate_branches(np.round(np.linspace(0.85, 1.0, 16), 12), ("prolate", "oblate"))
     sweep = sweep_dataset(summaries, reference=table)
     row = sweep.sel(case="prolate-tau0.900-n16")
-    tau = float(row.tau_final)
-    assert 0.85 <= tau <= 1.0  # measured 0.97 at 16³: inside the table
+    # compared at the final marching-cubes tau, on the branch of the final shape's own class
+    tau = float(row.tau_compared)
+    assert tau == float(row.tau_mesh_final)
+    assert 0.85 <= tau <= 1.0  # inside the table
+    assert str(row.shape_class.values) == "prolate"
     assert float(row.energy_reference) == pytest.approx(float(branch_energy("prolate", tau, table=table)), rel=1e-12)
     assert float(row.energy_excess) == pytest.approx(float(row.energy_final) / float(row.energy_reference) - 1)
     assert sweep.branch_energy.dims == ("branch", "tau_reference")
+    # the zero set is within a cell of the reference shape at 16^3, the aligned meridian is stored
+    assert 0 < float(row.shape_distance_rms) <= float(row.shape_distance_max) < 1.0
+    assert sweep.shape_distance_max.attrs["units"] == "grid cells" and sweep.reference_rho.dims == ("case", "profile_point")
+    assert np.isfinite(row.reference_rho).all() and float(row.reference_rho.max()) > 0.1
+    # no stomatocyte and no crossing in a table that spans tau >= 0.85 only
+    assert list(sweep.crossing.values) == ["prolate/oblate", "oblate/stomatocyte"]
+    assert np.isnan(sweep.tau_crossing_reference).all()
 
 
 def test_band_resolved_flags_disagreeing_tau_estimates(summaries, tmp_path):

@@ -291,9 +291,10 @@ def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference
             ia, ib = resolved & (cls == a), resolved & (cls == b)
             sim.append(_crossing(col("tau")[ia], out.energy_final.values[ia], col("tau")[ib],
                                  out.energy_final.values[ib]))
+            in_table = {a, b} <= {str(v) for v in table.branch.values}
             try:
-                ref.append(crossing(a, b, table, refine=False))
-            except ValueError:
+                ref.append(crossing(a, b, table, refine=False) if in_table else np.nan)
+            except ValueError:      # the branches do not cross within the table
                 ref.append(np.nan)
         out = out.assign_coords(crossing=("crossing", [f"{a}/{b}" for a, b in pairs],
                                           {"long_name": "pair of branches", "units": "1"}))
