@@ -68,17 +68,23 @@ def test_sweep_dataset_orders_and_aligns_cases(summaries):
     assert sweep.shape_axis.dims == ("case", "component")
 
 
-def test_figures_from_the_sweep(summaries, tmp_path):
-    sweep = sweep_dataset(summaries)
+@pytest.fixture(scope="module")
+def table():
+    from vesiflow.model.reference import tabulate_branches
+
+    return tabulate_branches(np.round(np.linspace(0.85, 1.0, 16), 12), ("prolate", "oblate"))
+
+
+def test_figures_from_the_sweep(summaries, table, tmp_path):
+    sweep = sweep_dataset(summaries, reference=table)
     for name, draw in plotting.FIGURES.items():
         path = draw(sweep, tmp_path / f"{name}.png")
         assert path.stat().st_size > 10_000, name
 
 
-def test_sweep_with_reference_branches(summaries):
-    from vesiflow.model.reference import branch_energy, tabulate_branches
+def test_sweep_with_reference_branches(summaries, table):
+    from vesiflow.model.reference import branch_energy
 
-    table = tabulate_branches(np.round(np.linspace(0.85, 1.0, 16), 12), ("prolate", "oblate"))
     sweep = sweep_dataset(summaries, reference=table)
     row = sweep.sel(case="prolate-tau0.900-n16")
     # compared at the final marching-cubes tau, on the branch of the final shape's own class

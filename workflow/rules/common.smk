@@ -10,7 +10,7 @@ CASES = {case.id: case for case in cases_from_config(config)}
 
 wildcard_constraints:
     case="|".join(sorted(CASES)),
-    figure="phase_diagram|shape_gallery|time_series|cross_sections",
+    figure="phase_diagram|shape_gallery|time_series|cross_sections|meridians",
 
 
 def case_params(wildcards):
@@ -30,7 +30,7 @@ def model_params(wildcards):
     return {**config.get("model", {}), **config.get("run", {})}
 
 
-FIGURES = ["phase_diagram", "shape_gallery", "time_series", "cross_sections"]
+FIGURES = ["phase_diagram", "shape_gallery", "time_series", "cross_sections", "meridians"]
 
 
 def all_outputs():

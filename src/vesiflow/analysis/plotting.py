@@ -10,9 +10,10 @@ import xarray as xr
 from vesiflow.grid import Grid
 from vesiflow.numerics import mesh
 
-__all__ = ["initial_shapes_figure", "phase_diagram", "shape_gallery", "time_series", "cross_sections"]
+__all__ = ["initial_shapes_figure", "phase_diagram", "shape_gallery", "time_series", "cross_sections", "meridians"]
 
-_MARKERS = {"oblate": "o", "prolate": "s", "dumbbell": "^"}
+_MARKERS = {"oblate": "o", "prolate": "s", "dumbbell": "^", "discocyte": "D", "stomatocyte": "v"}
+_CLASS_COLORS = {"prolate": "tab:blue", "oblate": "tab:orange", "stomatocyte": "tab:green", "other": "0.4"}
 
 
 def _pyplot():
@@ -79,33 +80,53 @@ def _by_tau(ds) -> tuple[np.ndarray, int, int]:
 
 
 def phase_diagram(sweep, path) -> Path:
-    """Final reduced bending energy against final reduced volume, one marker per family; the
-    initial states as open markers; the axisymmetric reference branches (``branch_energy`` of
-    the sweep dataset, when it has them) as lines; cases whose ``band_resolved`` is false as
-    grey crosses (their e and τ are not reliable)."""
+    """Final reduced bending energy against final reduced volume (``tau_compared`` where the
+    sweep has it), one marker per family coloured by the final shape's class (``shape_class``);
+    the initial states as small open markers; the axisymmetric reference branches
+    (``branch_energy``) as lines, coloured alike; runs that hit their time cap (``hit_time_cap``,
+    when some run of the sweep stopped otherwise) ringed in red; the simulated crossings
+    (``tau_crossing``, dashed) beside the reference ones (``tau_crossing_reference``, dotted);
+    cases whose ``band_resolved`` is false as grey crosses (their e and τ are not reliable)."""
     plt = _pyplot()
     ds = _load(sweep)
-    fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7, 5), constrained_layout=True)
     if "branch_energy" in ds:
         for br in ds.branch.values:
-            ax.plot(ds.tau_reference, ds.branch_energy.sel(branch=br), "-", lw=1, label=f"{br} (axisymmetric)")
+            ax.plot(ds.tau_reference, ds.branch_energy.sel(branch=br), "-", lw=1,
+                    color=_CLASS_COLORS.get(str(br)), label=f"{br} (axisymmetric)")
     resolved = ds.band_resolved.values.astype(bool) if "band_resolved" in ds else np.ones(ds.sizes["case"], bool)
+    classes = ds.shape_class.values.astype(str) if "shape_class" in ds else np.full(ds.sizes["case"], "other")
+    tau = ds.tau_compared if "tau_compared" in ds else ds.tau_final
     for fam in dict.fromkeys(ds.family.values.tolist()):
-        sel = ds.isel(case=np.flatnonzero((ds.family.values == fam) & resolved))
-        if sel.sizes["case"] == 0:
-            continue
-        m = _MARKERS.get(fam, "x")
-        line, = ax.plot(sel.tau_final, sel.energy_final, m, label=f"{fam}, relaxed")
-        ax.plot(sel.tau_initial, sel.energy_initial, m, mfc="none", color=line.get_color(), alpha=0.6,
-                label=f"{fam}, initial")
+        for cls in dict.fromkeys(classes.tolist()):
+            idx = np.flatnonzero((ds.family.values == fam) & resolved & (classes == cls))
+            if idx.size == 0:
+                continue
+            m, col = _MARKERS.get(fam, "x"), _CLASS_COLORS.get(cls, "k")
+            ax.plot(tau.values[idx], ds.energy_final.values[idx], m, color=col, label=f"{fam} → {cls}")
+            ax.plot(ds.tau_initial.values[idx], ds.energy_initial.values[idx], m, mfc="none", ms=4,
+                    color=col, alpha=0.5)
+    if "hit_time_cap" in ds and not ds.hit_time_cap.values.all():
+        cap = np.flatnonzero(ds.hit_time_cap.values.astype(bool) & resolved)
+        if cap.size:
+            ax.plot(tau.values[cap], ds.energy_final.values[cap], "o", ms=12, mfc="none", mec="red",
+                    label="hit the time cap (not stationary)")
+    if "tau_crossing" in ds:
+        for k, pair in enumerate(ds.crossing.values):
+            for var, style, what in (("tau_crossing_reference", ":", "reference"), ("tau_crossing", "--", "simulated")):
+                t = float(ds[var].values[k])
+                if np.isfinite(t):
+                    ax.axvline(t, ls=style, color="0.3", lw=1)
+                    ax.annotate(f"{pair} {what} {t:.3f}", (t, 0.98), xycoords=("data", "axes fraction"),
+                                rotation=90, va="top", ha="right", fontsize=6)
     if not resolved.all():
         bad = ds.isel(case=np.flatnonzero(~resolved))
         ax.plot(bad.tau_final, bad.energy_final, "x", color="0.5",
                 label="under-resolved (regularised and mesh τ differ by > 0.01)")
-    ax.set_xlabel(r"reduced volume $\tau$ (eq 28)")
+    ax.set_xlabel(r"reduced volume $\tau$ (eq 28; marching cubes)")
     ax.set_ylabel(r"reduced bending energy $e=\int H^2\,dS/16\pi$")
-    ax.legend(fontsize=8)
-    ax.set_title("phase diagram")
+    ax.legend(fontsize=7)
+    ax.set_title("phase diagram (open: initial shapes)")
     return _save(fig, path)
 
 
@@ -174,10 +195,60 @@ def cross_sections(sweep, path) -> Path:
     return _save(fig, path)
 
 
+def meridians(sweep, path, per_branch: int = 4) -> Path:
+    """The relaxed meridian section (marching-cubes vertices of φ = 0 in the aligned frame of
+    :func:`vesiflow.analysis.shape.shape_distance`, as (±ρ, z)) over the reference profile of its
+    class (``reference_rho``, ``reference_z``), for up to ``per_branch`` cases of each class
+    spread over τ; the panel title gives τ and the shape distance in cells."""
+    from vesiflow.analysis.shape import meridian_points
+    from vesiflow.analysis.sweep import grid_of
+
+    plt = _pyplot()
+    ds = _load(sweep)
+    picks = []
+    if "reference_rho" in ds:
+        for cls in ("prolate", "oblate", "stomatocyte"):
+            idx = np.flatnonzero((ds.shape_class.values.astype(str) == cls)
+                                 & np.isfinite(ds.shape_distance_rms.values))
+            idx = idx[np.argsort(ds.tau_compared.values[idx])]
+            if idx.size > per_branch:
+                idx = idx[np.unique(np.linspace(0, idx.size - 1, per_branch).round().astype(int))]
+            picks += [(cls, int(i)) for i in idx]
+    ncols = max(1, min(len(picks), 4))
+    nrows = max(1, int(np.ceil(len(picks) / ncols)))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3 * ncols, 3 * nrows), squeeze=False, constrained_layout=True)
+    for ax in axes.flat:
+        ax.set_axis_off()
+    if not picks:
+        axes.flat[0].text(0.5, 0.5, "no case with a reference shape", ha="center", va="center")
+    grid = grid_of(ds) if picks else None
+    for ax, (cls, i) in zip(axes.flat, picks):
+        c = ds.isel(case=i)
+        ax.set_axis_on()
+        rho, z = meridian_points(c.phi_final.values, grid, c.shape_center.values, c.shape_axis.values,
+                                 float(c.shape_shift), bool(c.shape_flip))
+        h = grid.dx
+        ax.plot(np.concatenate([rho, -rho]) / h, np.concatenate([z, z]) / h, ".", ms=1, color="0.5",
+                label="relaxed (3D zero set)")
+        r, zr = c.reference_rho.values, c.reference_z.values
+        ax.plot(np.concatenate([r, -r[::-1]]) / h, np.concatenate([zr, zr[::-1]]) / h, "-",
+                color=_CLASS_COLORS[cls], lw=1.2, label=f"{cls} reference")
+        ax.set_aspect("equal")
+        ax.set_xlabel("ρ (cells)", fontsize=7)
+        ax.set_ylabel("z (cells)", fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.set_title(f"{c.case.item()}\nτ={float(c.tau_compared):.3f} d_max={float(c.shape_distance_max):.2f} "
+                     f"rms={float(c.shape_distance_rms):.2f} cells", fontsize=7)
+    if picks:
+        axes.flat[0].legend(fontsize=6, loc="lower left")
+    return _save(fig, path)
+
+
 #: The sweep's figures by name (``results/figures/<name>.png``), each drawn from ``sweep.nc`` alone.
 FIGURES = {
     "phase_diagram": phase_diagram,
     "shape_gallery": shape_gallery,
     "time_series": time_series,
     "cross_sections": cross_sections,
+    "meridians": meridians,
 }
