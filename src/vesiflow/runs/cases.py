@@ -95,14 +95,18 @@ class CaseSpec:
 def cases_from_config(config: Mapping) -> list[CaseSpec]:
     """The cases: each ``sweep`` family with each of its target τ values (equivalent radius
     ``shape.family_radius[family]``, else ``shape.equivalent_radius``), then the explicit shapes of
-    ``cases``, all on the configured grid."""
-    n = config["grid"]["n"]
+    ``cases``, on the configured grid — on each grid when ``grid.n`` is a list (a convergence
+    study: the case ids end in ``-n<N>``)."""
+    ns = config["grid"]["n"]
+    ns = [ns] if isinstance(ns, int) else list(ns)
     radius = config.get("shape", {}).get("equivalent_radius", shapes.DEFAULT_R0)
     per_family = config.get("shape", {}).get("family_radius", {})
-    cases = [CaseSpec(f, t, n, per_family.get(f, radius)) for f, taus in config.get("sweep", {}).items() for t in taus]
-    for name, spec in config.get("cases", {}).items():
-        spec = dict(spec)
-        cases.append(CaseSpec.explicit(name, spec.pop("shape"), n, **spec))
+    cases = [CaseSpec(f, t, n, per_family.get(f, radius))
+             for n in ns for f, taus in config.get("sweep", {}).items() for t in taus]
+    for n in ns:
+        for name, spec in config.get("cases", {}).items():
+            spec = dict(spec)
+            cases.append(CaseSpec.explicit(name, spec.pop("shape"), n, **spec))
     ids = [c.id for c in cases]
     if len(set(ids)) != len(ids):
         raise ValueError(f"sweep.tau values collide at 3 decimals: {sorted(ids)}")
