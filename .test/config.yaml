@@ -4,6 +4,7 @@ grid:
 sweep:
   oblate: [0.9]
   prolate: [0.9]
+  discocyte: []   # (the default config's discocytes are inherited otherwise)
 shape:
   equivalent_radius: 0.18
 model:

@@ -23,6 +23,9 @@ model:              # vesiflow.model.params.Params; omitted keys take the paper'
   area_constraint: 1.0e+6   # global area constraint: We = 1e-4 alone lets the area fall by 4-27 % by t = 0.005
   time_stepping: stabilised # implicit stabiliser: dt = 100x the explicit bending limit (README, "Time stepping")
 run:
-  t_end: 0.05
+  t_end: 0.05             # the time cap
+  stationary_window: 0.01 # stop when stationary over this window: max|u| < 0.1 and e, tau change by
+  stationary_velocity: 0.1  # < 0.1 per unit time (relative for e); measured at 32^3 without it: max|u|
+  stationary_rate: 0.1      # falls from 2-12 to 0.03-0.1 by t = 0.04, e then creeps by 0.02-0.15 per unit time
   diagnostics_every: 5
   output_interval: 0.0125

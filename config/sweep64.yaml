@@ -1,0 +1,41 @@
+# Candidate default sweep at 64^3 (issue 16; the lead switches config.yaml after measuring it with the
+# fast solver): 24 cases from tau = 0.52 to 0.97 on the oblate/discocyte, prolate/dumbbell and
+# stomatocyte families.
+#   snakemake -j2 --configfile config/sweep64.yaml --directory sweep64
+# Resolution at 64^3 (vesiflow.model.shapes checks; thickness = thinnest part, radius = smallest
+# curvature radius, in cells):
+#   oblate spheroids (R0 = 0.2) only from tau = 0.85 (rim radius c^2/a 3.4 cells; 0.80: 2.7, 0.70: 1.75);
+#   discocytes (the oblate branch's own profile, R0 = 0.35) from tau = 0.58 (4.4 cells across the
+#     dimpled centre; tau = 0.55 is 2.7 cells and refused: the oblate branch below 0.58 needs >= 72^3
+#     at this R0, which the box bounds at 0.35 for 64^3);
+#   prolate spheroids (R0 = 0.2) down to 0.75 (pole radius a^2/c 2.4 cells), dumbbells below;
+#   stomatocytes (R0 = 0.4) 0.52-0.64 (mouth 4.3-6.8 cells wide, neck radius 2.1-3.3 cells).
+# Each run stops when stationary (window 0.01: max|u| < 0.1, e and tau changing by < 0.1 per unit
+# time, relative for e) or at the cap t = 0.05 (measured at 64^3, gain 1000: 35-70 s per case).
+grid:
+  n: 64
+sweep:
+  oblate: [0.85, 0.90, 0.95, 0.97]
+  discocyte: [0.58, 0.62, 0.66, 0.70, 0.75, 0.80]
+  prolate: [0.75, 0.80, 0.85, 0.90, 0.95, 0.97]
+  dumbbell: [0.60, 0.65, 0.70]
+  stomatocyte: [0.52, 0.55, 0.58, 0.61, 0.64]
+shape:
+  equivalent_radius: 0.2
+  family_radius:
+    discocyte: 0.35
+    stomatocyte: 0.4
+model:
+  Re: 0.01
+  We: 1.0e-4
+  Wc: 0.3
+  area_constraint: 1.0e+6
+  time_stepping: stabilised
+run:
+  t_end: 0.05
+  dt_gain: 1000
+  diagnostics_every: 5
+  output_interval: 0.0125
+  stationary_window: 0.01
+  stationary_velocity: 0.1
+  stationary_rate: 0.1
