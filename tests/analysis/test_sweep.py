@@ -131,3 +131,12 @@ def _with(summary_path, name, value, folder):
     out = folder / f"moved-{name}.nc"
     write_netcdf(ds, out)
     return out
+
+
+def test_case_snapshots_figure_picks_the_nearest_snapshots(summaries, tmp_path):
+    run = xr.load_dataset(summaries[0].parent / "run.nc")
+    assert set(plotting.PAPER_TIMES) == {"paper-ellipsoid", "paper-dumbbell"}
+    assert plotting.PAPER_TIMES["paper-ellipsoid"] == (0.0, 0.5, 1.0, 1.5, 2.0, 4.5)
+    for times in (None, (0.0, 4e-5, 1.0)):
+        path = plotting.case_snapshots(run, tmp_path / f"case-{times is None}.png", times=times)
+        assert path.stat().st_size > 10_000

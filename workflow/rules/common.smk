@@ -39,4 +39,6 @@ def all_outputs():
         "results/figures/initial_shapes.png",
         "results/sweep.nc",
         *expand("results/figures/{figure}.png", figure=FIGURES),
+        # the paper's Figs 1-2 for its explicit cases (config "cases:")
+        *expand("results/figures/cases/{case}.png", case=sorted(c for c in CASES if CASES[c].name is not None)),
     ]

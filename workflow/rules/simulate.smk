@@ -39,3 +39,22 @@ rule case_summary:
         runtime=10,
     script:
         "../scripts/case_summary.py"
+
+
+rule case_figure:
+    input:
+        "results/cases/{case}/run.nc",
+    output:
+        "results/figures/cases/{case}.png",
+    log:
+        "results/logs/case_figure/{case}.log",
+    benchmark:
+        "results/benchmarks/case_figure/{case}.tsv"
+    conda:
+        "../envs/vesiflow.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    script:
+        "../scripts/case_figure.py"

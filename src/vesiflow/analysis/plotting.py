@@ -10,7 +10,8 @@ import xarray as xr
 from vesiflow.grid import Grid
 from vesiflow.numerics import mesh
 
-__all__ = ["initial_shapes_figure", "phase_diagram", "shape_gallery", "time_series", "cross_sections", "meridians"]
+__all__ = ["initial_shapes_figure", "phase_diagram", "shape_gallery", "time_series", "cross_sections", "meridians",
+           "PAPER_TIMES", "case_snapshots"]
 
 _MARKERS = {"oblate": "o", "prolate": "s", "dumbbell": "^", "discocyte": "D", "stomatocyte": "v"}
 _CLASS_COLORS = {"prolate": "tab:blue", "oblate": "tab:orange", "stomatocyte": "tab:green", "other": "0.4"}
@@ -241,6 +242,42 @@ def meridians(sweep, path, per_branch: int = 4) -> Path:
                      f"rms={float(c.shape_distance_rms):.2f} cells", fontsize=7)
     if picks:
         axes.flat[0].legend(fontsize=6, loc="lower left")
+    return _save(fig, path)
+
+
+#: The times of the paper's Figs 1-2 (section 3.2) for its two cases, by case-name prefix.
+PAPER_TIMES = {"paper-ellipsoid": (0.0, 0.5, 1.0, 1.5, 2.0, 4.5), "paper-dumbbell": (0.0, 0.05, 0.1, 0.15, 0.2, 2.0)}
+
+
+def case_snapshots(run, path, times=None) -> Path:
+    """One case as in the paper's Figs 1-2: the mid-plane (y = 0.5) pressure with the zero level
+    set on top, at the snapshots nearest to ``times`` (default: :data:`PAPER_TIMES` for the paper's
+    cases by name, else up to six snapshots spread over the run); each panel names the snapshot's
+    own time, so a time the run did not record shows as the nearest one it did."""
+    plt = _pyplot()
+    ds = _load(run)
+    snap = ds.snapshot_time.values
+    if times is None:
+        name = str(ds.attrs.get("case", ""))
+        times = next((v for k, v in PAPER_TIMES.items() if name.startswith(k)), None)
+    if times is None:
+        idx = np.unique(np.linspace(0, snap.size - 1, min(6, snap.size)).round().astype(int))
+    else:
+        idx = [int(np.argmin(np.abs(snap - t))) for t in times]
+    fig, axes = plt.subplots(1, len(idx), figsize=(2.6 * len(idx), 2.9), squeeze=False, constrained_layout=True)
+    ny = ds.sizes["y"]
+    for ax, (k, i) in zip(axes.flat, enumerate(idx)):
+        sl = ds.isel(snapshot_time=i, y=[(ny - 1) // 2, ny // 2]).mean("y")
+        p = sl.pressure.values
+        vmax = float(np.abs(p).max()) or 1.0
+        ax.pcolormesh(ds.x, ds.z, p.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        ax.contour(ds.x, ds.z, sl.phi.values.T, levels=[0.0], colors="k", linewidths=1)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        want = "" if times is None else f" (asked {times[k]:g})"
+        ax.set_title(f"t = {float(snap[i]):.3g}{want}\n|p| ≤ {vmax:.3g}", fontsize=7)
+    fig.suptitle(f"{ds.attrs.get('case', '')}: mid-plane pressure and the membrane", fontsize=8)
     return _save(fig, path)
 
 
