@@ -53,7 +53,9 @@ def initial_shapes_figure(table: str | Path | xr.Dataset, path: str | Path) -> P
             a.set_aspect("equal")
             a.set_xticks([])
             a.set_yticks([])
-            a.set_title(f"{fam} τ={float(c.tau_discrete):.3f}", fontsize=8)
+            curv = float(c.curvature_cells) if "curvature_cells" in c else float("nan")
+            a.set_title(f"{fam} τ={float(c.tau_discrete):.3f}\n{float(c.thinnest_cells):.1f} cells thick, "
+                        f"radius {curv:.1f}", fontsize=7)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
