@@ -10,7 +10,7 @@ CASES = {case.id: case for case in cases_from_config(config)}
 
 wildcard_constraints:
     case="|".join(sorted(CASES)),
-    figure="phase_diagram|shape_gallery|time_series|cross_sections",
+    figure="phase_diagram|shape_gallery|time_series|cross_sections|meridians",
 
 
 def case_params(wildcards):
@@ -30,7 +30,7 @@ def model_params(wildcards):
     return {**config.get("model", {}), **config.get("run", {})}
 
 
-FIGURES = ["phase_diagram", "shape_gallery", "time_series", "cross_sections"]
+FIGURES = ["phase_diagram", "shape_gallery", "time_series", "cross_sections", "meridians"]
 
 
 def all_outputs():
@@ -39,4 +39,6 @@ def all_outputs():
         "results/figures/initial_shapes.png",
         "results/sweep.nc",
         *expand("results/figures/{figure}.png", figure=FIGURES),
+        # the paper's Figs 1-2 for its explicit cases (config "cases:")
+        *expand("results/figures/cases/{case}.png", case=sorted(c for c in CASES if CASES[c].name is not None)),
     ]

@@ -8,17 +8,25 @@ properties:
     additionalProperties: false
     properties:
       n:
-        description: cells per axis of the [0,1]^3 grid
-        type: integer
-        minimum: 16
-        maximum: 512
+        description: cells per axis of the [0,1]^3 grid; a list runs every case on each grid (a convergence study)
+        oneOf:
+          - type: integer
+            minimum: 16
+            maximum: 512
+          - type: array
+            minItems: 1
+            uniqueItems: true
+            items:
+              type: integer
+              minimum: 16
+              maximum: 512
     required: [n]
   sweep:
     description: target reduced volumes (eq 28) of each shape family; the cases are every (family, tau) pair
     type: object
     additionalProperties: false
     patternProperties:
-      "^(oblate|prolate|dumbbell)$":
+      "^(oblate|prolate|dumbbell|discocyte|stomatocyte)$":
         type: array
         minItems: 0
         uniqueItems: true
@@ -47,6 +55,15 @@ properties:
         type: number
         exclusiveMinimum: 0.0
         maximum: 0.5
+      family_radius:
+        description: equivalent radius R0 of one family's cases, overriding equivalent_radius (e.g. a larger R0 for the thin-centred discocytes and narrow-mouthed stomatocytes)
+        type: object
+        additionalProperties: false
+        patternProperties:
+          "^(oblate|prolate|dumbbell|discocyte|stomatocyte)$":
+            type: number
+            exclusiveMinimum: 0.0
+            maximum: 0.5
     default: {}
   model:
     description: physical parameters of the model (paper section 3.1); defaults are the paper's
@@ -186,6 +203,18 @@ properties:
         exclusiveMinimum: 0.0
       equilibrium_tol:
         description: stop when |dE/dt|/E falls below this
+        type: number
+        exclusiveMinimum: 0.0
+      stationary_window:
+        description: stop as stationary when, over this window of time, max|u| < stationary_velocity and e and tau change by less than stationary_rate per unit time (omit for no such stop; t_end is then the only time limit)
+        type: number
+        exclusiveMinimum: 0.0
+      stationary_velocity:
+        description: the max|u| bound of the stationarity stop
+        type: number
+        exclusiveMinimum: 0.0
+      stationary_rate:
+        description: the bound on (max - min)/(e window) of e and (max - min)/window of tau of the stationarity stop
         type: number
         exclusiveMinimum: 0.0
       pinch_cells:

@@ -62,6 +62,9 @@ _RANGES = {
     "time_accuracy": (0.0, None, False, False),
     # redistancing (issue 17)
     "redistance_every": (0, None, True, False),
+    "stationary_window": (0.0, None, False, False),
+    "stationary_velocity": (0.0, None, False, False),
+    "stationary_rate": (0.0, None, False, False),
 }
 
 
@@ -152,6 +155,14 @@ class Params:
     set and r0 is multiplied by |∇φ̃|/|∇φ| near the membrane, so that the stretch |∇φ|/r0 is
     carried over (:mod:`vesiflow.numerics.redistance`; needs ``elastic_form = "variational"``).
     0 (default) = never: the paper's scheme (§3.1), in which |∇φ| carries the stretch.
+
+    ``stationary_window`` (time, default None: off), ``stationary_velocity``, ``stationary_rate``:
+    the run stops as stationary (``stop_reason`` "stationary") at the first diagnostics record
+    where the records of the last ``stationary_window`` of time (at least 3, spanning the whole
+    window) all have max|u| < ``stationary_velocity`` and both the reduced energy e and τ (the
+    marching-cubes τ where finite, else the regularised one) vary over the window by less than
+    ``stationary_rate`` per unit time, relative for e: ``(max e − min e) / (e · window)`` and
+    ``(max τ − min τ) / window``. Else ``t_end`` is a time cap (``stop_reason`` "t_end").
     """
 
     Re: float = 0.01
@@ -195,6 +206,10 @@ class Params:
     time_accuracy: float | None = None
     # --- redistancing during the run (issue 17; vesiflow.numerics.redistance) ---
     redistance_every: int = 0
+    # --- stationarity stop (sweep helper; runs/simulate.py _stationary): off while the window is None ---
+    stationary_window: float | None = None
+    stationary_velocity: float = 1e-2
+    stationary_rate: float = 1e-2
 
     def __post_init__(self):
         for f in fields(self):
