@@ -45,19 +45,24 @@ VOLATILE_VARIABLES = frozenset({"compute_time"})
 #: BLAS, SIMD width or numpy summation order changes sums by ~1e-16 relative: 1e-12 leaves a
 #: factor 1e4.
 DEFAULT_RTOL = 1e-12
-#: Rules whose output amplifies rounding (see docs/incoming-rules.md for the measurements).
+#: Rules whose output amplifies rounding (bench/rule_tolerances.py; docs/incoming-rules.md).
 RTOL = {
-    # 10 time steps of the stabilised solver: FFTW_MEASURE picks its algorithm per process, so
-    # two runs differ by rounding that the steps amplify (measured: see RTOL_MEASURED below).
-    "simulate": 1e-8,
-    # the branch tracer minimises with a trust-region solver and adaptive modes: LAPACK's
-    # rounding enters each iterate (measured: see docs/incoming-rules.md).
-    "reference_branches": 1e-8,
+    # 10 stabilised time steps amplify rounding: measured 4.2e-12 with one ulp more in phi0 and
+    # 1.6e-12 with numpy's AVX2 loops and OpenBLAS's AVX2 kernels off (FFTW_MEASURE may also
+    # pick another algorithm per process; phi and p are stored as float32)
+    "simulate": 1e-9,
+    # a trust-region minimisation per tau through LAPACK: 1.1e-15 measured with OpenBLAS's SSE
+    # kernels against AVX2; 1e-10 also allows a different iteration count elsewhere
+    "reference_branches": 1e-10,
 }
-#: Variables whose value is rounding noise, compared with an absolute tolerance instead: the
-#: divergence left by the projection (1e-13 to 1.5e-12 in the fixtures at velocities near 50;
-#: one ulp more in phi0 moves it by 10 %); a projection that fails leaves O(|u| / h) ~ 1e3.
-ABSOLUTE = {"max_divergence": 1e-9}
+#: Variables whose value is rounding noise, compared with an absolute tolerance instead (the
+#: rtol of the rule does not apply): the divergence left by the projection (1e-13 to 1.5e-12 in
+#: the fixtures at velocities near 50; one ulp more in phi0 moves it by 10 %; a projection that
+#: fails leaves O(|u| / h) ~ 1e3) and the residuals of the reference shapes (KKT 4e-15, shape
+#: equation 7e-13 and 1.2e-11, spectral tail 5e-16, moved by up to 52 % by another SIMD path;
+#: the tracer accepts a shape at a tail of 1e-8).
+ABSOLUTE = {"max_divergence": 1e-9, "kkt_residual": 1e-10, "el_residual": 1e-10, "full_el_residual": 1e-10,
+            "spectral_tail": 1e-10}
 #: Figure records: the data handed to matplotlib come from the fixed inputs by arithmetic (and
 #: marching cubes), bitwise repeatable on one machine.
 FIGURE_RTOL = 1e-9
