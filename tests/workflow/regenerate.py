@@ -94,8 +94,11 @@ def regenerate(requested: list[str]) -> None:
                         shutil.copyfile(src, dest)
                 else:
                     shutil.copyfile(src, dest)
+        old = rule_checks.load_manifest() if requested else {}
+        # (a partial run keeps the entries of the other rules: the coverage test then names any
+        # rule whose jobs changed, or that has no fixtures yet)
         manifest = {r: {"jobs": [{"inputs": j["inputs"], "outputs": j["outputs"]} for j in jobs if j["rule"] == r]}
-                    for r in order if r in testable}
+                    if r in todo else old[r] for r in order if r in testable and (r in todo or r in old)}
         manifest.update({r: {"jobs": [], "untested": "writes no file (a target rule; the end-to-end test runs it)"}
                          for r in order if r not in testable})
         if not requested:
