@@ -107,11 +107,12 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
             parts[key].append(1e3 * timings.get(key, 0.0))
         floor.append(floor_ms(ref))
         if diag and k % max(1, steps // 5) == 0:
+            every_row = {"thickness": False} if hasattr(diagnostics, "THICKNESS_EVERY") else {}
             t0 = clock()
-            diagnostics.measure(st, s, dt, thickness=False)
+            diagnostics.measure(st, s, dt, **every_row)
             diag_ms.append(1e3 * (clock() - t0))
             t0 = clock()
-            diagnostics.measure(st, s, dt, thickness=True)
+            diagnostics.measure(st, s, dt)
             diag_full.append(1e3 * (clock() - t0))
     med = statistics.median
     constraint = sum(parts["constraint"]) / steps
@@ -123,7 +124,8 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
             "constraint": constraint, "solves": getattr(st, "response_solves", 0) - solves0,
             "diag_record": med(diag_full) if diag_ms else float("nan"),
             # rows without the thickness, and one in THICKNESS_EVERY with it (runs.simulate)
-            "diagnostics": (med(diag_ms) + (med(diag_full) - med(diag_ms)) / diagnostics.THICKNESS_EVERY) / every
+            "diagnostics": (med(diag_ms) + (med(diag_full) - med(diag_ms)) / getattr(diagnostics, "THICKNESS_EVERY", 1))
+            / every
             if diag_ms else float("nan"),
             "box": geo.box_shape, "box_fraction": float(np.prod(geo.box_shape)) / grid.size, "dt": st.last_dt,
             "rejections": st.rejections}

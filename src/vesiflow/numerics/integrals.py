@@ -57,8 +57,10 @@ def _grad_norm4(phi: np.ndarray, grid: Grid) -> np.ndarray:
     return np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
 
 
-def _area_volume(phi: np.ndarray, grid: Grid, eps, form: str, corrected: bool, want_volume: bool):
-    """(S, V) from one evaluation of δ_ε, H_ε and, when ``corrected``, the curvatures."""
+def _area_volume(phi: np.ndarray, grid: Grid, eps, form: str, corrected: bool, want_volume: bool,
+                 curvatures=None):
+    """(S, V) from one evaluation of δ_ε, H_ε and, when ``corrected``, the curvatures (``(H, G)``
+    of :func:`vesiflow.numerics.levelset.curvatures` when given)."""
     phi = levelset._check_scalar(phi, grid)
     eps = regularization.epsilon(grid, eps)
     norm = _grad_norm4(phi, grid) if corrected else None
@@ -68,7 +70,7 @@ def _area_volume(phi: np.ndarray, grid: Grid, eps, form: str, corrected: bool, w
     v_sum = ((1.0 - regularization.heaviside(phi, grid, eps, form, grad_norm=norm, near=near)).sum()
              if want_volume else 0.0)
     if corrected:
-        mean, gauss = levelset.curvatures(phi, grid)
+        mean, gauss = levelset.curvatures(phi, grid) if curvatures is None else curvatures
         s_sum -= CUTOFF_SECOND_MOMENT * eps ** 2 * np.sum(gauss * d)
         v_sum -= 0.5 * CUTOFF_SECOND_MOMENT * eps ** 2 * np.sum(mean * d)
     return float(s_sum * grid.cell_volume), float(v_sum * grid.cell_volume)
@@ -87,9 +89,10 @@ def volume(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "r
 
 
 def area_and_volume(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "renormalised",
-                    corrected: bool = True) -> tuple[float, float]:
-    """``(area, volume)`` in one pass (see :func:`area`, :func:`volume`)."""
-    return _area_volume(phi, grid, eps, form, corrected, want_volume=True)
+                    corrected: bool = True, curvatures=None) -> tuple[float, float]:
+    """``(area, volume)`` in one pass (see :func:`area`, :func:`volume`). ``curvatures``: the
+    ``(H, G)`` of :func:`vesiflow.numerics.levelset.curvatures` of φ, if already at hand."""
+    return _area_volume(phi, grid, eps, form, corrected, want_volume=True, curvatures=curvatures)
 
 
 def tau_from_area_volume(area_: float, volume_: float) -> float:

@@ -28,10 +28,10 @@ from vesiflow.runs.variables import VARIABLES
 
 __all__ = ["DRIFT_REFERENCE", "THICKNESS_EVERY", "THICKNESS_WATCH", "VARIABLES", "measure"]
 
-#: the recorder measures the thickness and the gap (two medial-ball searches, about half the
-#: cost of a row at 64³) at the first row, every THICKNESS_EVERY-th row and the last one, and at
+#: the recorder measures the thickness and the gap (two medial-ball searches, 3/4 of the cost
+#: of a row at 64³) at the first row, every THICKNESS_EVERY-th row and the last one, and at
 #: every row while the last measured thickness or gap is below pinch_cells + THICKNESS_WATCH cells
-THICKNESS_EVERY = 5
+THICKNESS_EVERY = 10
 THICKNESS_WATCH = 4.0
 #: the t = 0 values the drifts are taken against (kept by the recorder and its checkpoints)
 DRIFT_REFERENCE = ("area", "volume", "area_mesh", "volume_mesh")
@@ -48,7 +48,8 @@ def area_and_volume(bg, params) -> tuple[float, float]:
     full-grid evaluation up to round-off (the stencils reach 2 cells, the box margin is 4)."""
     grid = bg.grid
     eps = params.eps_cells * grid.dx
-    s, v = integrals.area_and_volume(bg.geometry.phi, bg.box_grid, eps=eps, form=params.delta_form)
+    geo = bg.geometry   # its H, G are levelset.curvatures of φ (tests/runs/test_diagnostics_rate.py)
+    s, v = integrals.area_and_volume(geo.phi, bg.box_grid, eps=eps, form=params.delta_form, curvatures=(geo.H, geo.G))
     if bg.box_grid is not grid:
         outside = int(np.count_nonzero(bg.phi < 0)) - int(np.count_nonzero(bg.geometry.phi < 0))
         v += outside * grid.cell_volume

@@ -31,10 +31,10 @@ VARIABLES = {
     "min_stretch": ("minimum |grad phi| / r0 on the membrane band", "1"),
     "max_stretch": ("maximum |grad phi| / r0 on the membrane band", "1"),
     "min_thickness_cells": ("thinnest part of the vesicle in grid cells: least diameter of the largest "
-                            "inscribed ball through a membrane point, over dx (measured on the first, every 5th and "
+                            "inscribed ball through a membrane point, over dx (measured on the first, every 10th and "
                             "the last row and near a pinch, NaN on the others)", "1"),
     "min_gap_cells": ("narrowest gap of outside fluid between two sheets of the membrane in grid cells "
-                      "(inf when there is none, e.g. a convex vesicle; measured on the first, every 5th and the "
+                      "(inf when there is none, e.g. a convex vesicle; measured on the first, every 10th and the "
                       "last row and near a pinch, NaN on the others)", "1"),
     "euler_characteristic": ("Euler characteristic of the enclosed region phi < 0 (1: one vesicle of genus 0)",
                              "1"),
