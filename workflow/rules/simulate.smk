@@ -12,6 +12,8 @@ rule compile_kernels:
         model=model_params,
     log:
         "results/logs/compile_kernels.log",
+    benchmark:
+        "results/benchmarks/compile_kernels.tsv"
     conda:
         "../envs/vesiflow.yaml"
     threads: 1
