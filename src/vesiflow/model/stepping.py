@@ -8,7 +8,9 @@ One explicit step from (φⁿ, uⁿ, pⁿ) — the paper's scheme:
    (implicit diffusion, FFT pressure);
 3. transport: ``φⁿ⁺¹ = φⁿ − dt uⁿ⁺¹·∇φⁿ`` by WENO5 with explicit Euler (§3.1; SSP-RK3 as an
    option), with uⁿ⁺¹ averaged from the faces to the cell centres. The reference stretch r0
-   (variational elastic force) is advected alike. No redistancing.
+   (variational elastic force) is advected alike, in the same pass; both only on the band box
+   grown by ``TRANSPORT_MARGIN`` cells (explicit Euler; the far field keeps its values).
+   No redistancing.
 
 Stabilised scheme (``time_stepping="stabilised"``)
 -------------------------------------------------
@@ -36,8 +38,10 @@ a consistent O(dt) perturbation of the transient. The damping form ``uⁿ⁺¹``
 The global area constraint (a rank-one stiffness ``κ/S0 · g gᵀ`` with g the area gradient,
 ``H δ n`` or the exact gradient of the discrete area, ``Params.area_gradient``) is taken
 implicitly instead: ``S^{n+1} ≈ Sⁿ + dt ⟨g, uⁿ⁺¹⟩`` gives ``uⁿ⁺¹ = u₀ − (κ dt/S0) X w`` with ``u₀``
-the step with the explicit constraint force, ``w`` the fluid response to g (one more fluid
-solve) and ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). With the
+the step with the explicit constraint force, ``w`` the fluid response to g and
+``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). The step makes one fluid solve,
+with the force less the last step's multiplier times g, and reuses w while g and dt stay
+within ``Params.constraint_response_tol`` (:meth:`Stepper._fluid_step`). With the
 constraint force left explicit, κ = 1e6 at 100× the explicit dt goes unstable (32³ prolate:
 total energy 196 → 337 by t = 0.017, max|u| 190). Time step: ``dt = dt_safety · min(dt_gain · dt_bending,
 cfl Δx / max|uⁿ|)``, and a step whose new velocity violates the CFL condition is redone with
