@@ -10,6 +10,8 @@ space and explicit Euler scheme in time." This module provides
   implementation of weighted ENO schemes", J. Comput. Phys. 126, 202;
 * :func:`advect` — one time step: explicit Euler (the paper's choice) or the three-stage
   strong-stability-preserving Runge–Kutta scheme of Shu & Osher (1988), "ssp-rk3";
+* :func:`advect_box` — an explicit Euler step of several fields by the same velocity on a box
+  of the grid only, in one pass (the model's φ and r0 on the band box);
 * :func:`cfl_dt` — the advective time-step limit.
 
 Both take ``weights="js"`` (default: the Jiang–Shu weights, the paper's scheme) or
