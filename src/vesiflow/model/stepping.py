@@ -9,11 +9,12 @@ One explicit step from (φⁿ, uⁿ, pⁿ) — the paper's scheme:
    (implicit diffusion, FFT pressure);
 3. transport: ``φⁿ⁺¹ = φⁿ − dt uⁿ⁺¹·∇φⁿ`` by WENO5 with explicit Euler (§3.1; SSP-RK3 as an
    option), with uⁿ⁺¹ averaged from the faces to the cell centres. The reference stretch r0
-   (variational elastic force) is advected alike; then the optional low-pass filter of φ and r0
-   (:mod:`vesiflow.numerics.filtering`, strength ``min(1, dt/filter_time)``). No redistancing
-   (the paper's scheme) unless ``Params.redistance_every`` > 0: then every that many steps φ
-   becomes the signed distance of its zero set and r0 takes over the stretch
-   (:meth:`Stepper.redistance`).
+   (variational elastic force) is advected alike, in the same pass; both only on the band box
+   grown by ``TRANSPORT_MARGIN`` cells (explicit Euler; the far field keeps its values); then the
+   optional low-pass filter of φ and r0 (:mod:`vesiflow.numerics.filtering`, strength
+   ``min(1, dt/filter_time)``). No redistancing (the paper's scheme) unless
+   ``Params.redistance_every`` > 0: then every that many steps φ becomes the signed distance of
+   its zero set and r0 takes over the stretch (:meth:`Stepper.redistance`).
 
 Stabilised scheme (``time_stepping="stabilised"``)
 -------------------------------------------------
@@ -42,8 +43,10 @@ number k by the factor 1 + dt (s5 k³ + s3 k)). The damping form ``uⁿ⁺¹`` r
 The global area constraint (a rank-one stiffness ``κ/S0 · g gᵀ`` with g the area gradient,
 ``H δ n`` or the exact gradient of the discrete area, ``Params.area_gradient``) is taken
 implicitly instead: ``S^{n+1} ≈ Sⁿ + dt ⟨g, uⁿ⁺¹⟩`` gives ``uⁿ⁺¹ = u₀ − (κ dt/S0) X w`` with ``u₀``
-the step with the explicit constraint force, ``w`` the fluid response to g (one more fluid
-solve) and ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison); left explicit, a stiff
+the step with the explicit constraint force, ``w`` the fluid response to g and
+``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). The step makes one fluid solve,
+with the force less the last step's multiplier times g, and reuses w while g and dt stay
+within ``Params.constraint_response_tol`` (:meth:`Stepper._fluid_step`); left explicit, a stiff
 constraint is unstable at the stabilised step. Time step: ``dt = dt_safety · min(dt_gain ·
 dt_bending, cfl Δx / max|uⁿ|)``, and a step whose new velocity violates the CFL condition is
 redone with ``dt_safety · cfl Δx / max|uⁿ⁺¹|`` (a fluid step only: the forces depend on φⁿ).
