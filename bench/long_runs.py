@@ -92,7 +92,7 @@ def summarise(df: pd.DataFrame, label: str = "") -> None:
         shift = df["redistance_shift"].to_numpy()
         rows.append(("redistancings / largest zero-set shift recorded (cells)",
                      f"{int(df['redistance_count'].iloc[-1])} / "
-                     f"{np.nanmax(shift) if np.isfinite(shift).any() else float('nan'):.3e}"))
+                     f"{np.nanmax(shift):.3e}"))
     for name, value in rows:
         print(f"| {name} | {value} |")
     print("records:")

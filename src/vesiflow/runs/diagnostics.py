@@ -99,7 +99,7 @@ def measure(stepper, state, dt: float, reference: dict | None = None) -> dict:
         "min_gap_cells": topology.min_gap(state.phi, grid, samples) / grid.dx,
         "euler_characteristic": topology.euler_characteristic(state.phi),
         "redistance_count": int(state.extras.get("redistance_count", 0)),
-        "redistance_shift": float(state.extras.get("redistance_shift", np.nan)),
+        "redistance_shift": float(state.extras.get("redistance_shift", 0.0)),
         "dt": float(dt),
         "step": int(state.step),
     }

@@ -37,7 +37,7 @@ VARIABLES = {
     "euler_characteristic": ("Euler characteristic of the enclosed region phi < 0 (1: one vesicle of genus 0)",
                              "1"),
     "redistance_count": ("number of redistancings of phi so far (0: the paper's scheme, never)", "1"),
-    "redistance_shift": ("largest shift of the zero set at the last redistancing, in grid cells (nan: none yet)",
+    "redistance_shift": ("largest shift of the zero set at the last redistancing, in grid cells (0 before the first)",
                          "1"),
     "dt": ("time step", "1"),
     "step": ("step number", "1"),
