@@ -107,7 +107,7 @@ def measure(stepper, state, dt: float, reference: dict | None = None, thickness:
         "min_gap_cells": topology.min_gap(state.phi, grid, samples) / grid.dx if thickness else np.nan,
         "euler_characteristic": topology.euler_characteristic(state.phi if inside_outside_box else geo.phi),
         "redistance_count": int(state.extras.get("redistance_count", 0)),
-        "redistance_shift": float(state.extras.get("redistance_shift", np.nan)),
+        "redistance_shift": float(state.extras.get("redistance_shift", 0.0)),
         "dt": float(dt),
         "step": int(state.step),
     }
