@@ -9,17 +9,15 @@ properties:
     properties:
       n:
         description: cells per axis of the [0,1]^3 grid; a list runs every case on each grid (a convergence study)
-        oneOf:
-          - type: integer
-            minimum: 16
-            maximum: 512
-          - type: array
-            minItems: 1
-            uniqueItems: true
-            items:
-              type: integer
-              minimum: 16
-              maximum: 512
+        type: [integer, array]
+        minimum: 16          # (minimum/maximum apply to a number, items to a list)
+        maximum: 512
+        minItems: 1
+        uniqueItems: true
+        items:
+          type: integer
+          minimum: 16
+          maximum: 512
     required: [n]
   sweep:
     description: target reduced volumes (eq 28) of each shape family; the cases are every (family, tau) pair
