@@ -124,6 +124,17 @@ def test_band_resolved_flags_disagreeing_tau_estimates(summaries, tmp_path):
     assert plotting.phase_diagram(flagged, tmp_path / "phase.png").stat().st_size > 10_000
 
 
+def test_stop_reasons_of_different_lengths_survive_the_sweep(summaries, tmp_path):
+    long = "pinch at step 9, t = 1e-05: the thinnest part of the vesicle is 0.96 cells"
+    ds = xr.load_dataset(summaries[1])
+    ds["stop_reason"] = ((), long, ds.stop_reason.attrs)
+    moved = tmp_path / "long-reason.nc"
+    write_netcdf(ds, moved)
+    sweep = sweep_dataset([summaries[0], moved])
+    assert list(sweep.stop_reason.values) == [long, "t_end"]
+    np.testing.assert_array_equal(sweep.hit_time_cap, [0, 1])
+
+
 def _with(summary_path, name, value, folder):
     """A copy (in ``folder``) of a case summary file with one scalar replaced."""
     ds = xr.load_dataset(summary_path)

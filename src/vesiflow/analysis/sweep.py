@@ -223,7 +223,9 @@ def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference
         tau_target=("case", np.array([float(d.attrs["tau_target"]) for d in items]),
                     {"long_name": "target reduced volume of the initial shape (eq 28)", "units": "1"}),
     )
-    reasons = np.array([str(v) for v in out.stop_reason.values])
+    # (concatenating the scalar strings keeps the first case's width: take them from the cases)
+    reasons = np.array([str(d.stop_reason.values) for d in items], dtype=object)
+    out["stop_reason"] = ("case", reasons, items[0].stop_reason.attrs)
     out["hit_time_cap"] = ("case", np.isin(reasons, ("t_end", "max_steps")).astype(np.int8), {
         "long_name": "the run ended at its time or step cap, not stationary (stop_reason t_end or max_steps)",
         "units": "1", "flag_values": np.array([0, 1], np.int8), "flag_meanings": "stopped_otherwise hit_cap"})
