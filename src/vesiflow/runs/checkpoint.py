@@ -38,7 +38,9 @@ FORMAT_VERSION = 1
 #: solver had before they existed: at that value they are left out of the fingerprint, so a
 #: checkpoint of an earlier version is still resumed (tests/runs/test_checkpoint.py)
 _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3,
-                "area_gradient": "shape"}
+                "area_gradient": "shape",
+                # timeacc (issue 18)
+                "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None}
 
 
 class CheckpointMismatch(ValueError):
