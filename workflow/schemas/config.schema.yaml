@@ -127,6 +127,15 @@ properties:
       area_gradient:
         description: direction of the area-constraint force; shape = H delta n (default), variational = the exact gradient of the discrete area it holds (vesiflow.numerics.forces.area_gradient)
         enum: [shape, variational]
+      # timeacc (issue 18)
+      stabiliser_symbol:
+        description: stabilised stepping only - isotropic = damp every wavenumber (default); selective = only above the wavenumbers at which the explicit step of that dt is stable (vesiflow.model.stepping.stabiliser_cut)
+        enum: [isotropic, selective]
+      stabiliser_margin:
+        description: selective symbol only - the cuts are where dt reaches this fraction of the explicit limit of that wavenumber
+        type: number
+        exclusiveMinimum: 0.0
+        maximum: 1.0
   run:
     description: time stepping and output of each run
     type: object
@@ -144,6 +153,10 @@ properties:
         description: stabilised stepping only - the step limit is dt_gain times the explicit bending limit (before the CFL)
         type: number
         minimum: 1.0
+      time_accuracy:
+        description: bound the step by dt * (estimated shape-scale relaxation rate) <= this (omit for none; vesiflow.model.stepping.shape_rate)
+        type: number
+        exclusiveMinimum: 0.0
       dt_safety:
         description: safety factor on the stability limits
         type: number
