@@ -33,7 +33,8 @@ log = logging.getLogger(__name__)
 
 #: parameters that do not change the solution up to where a run got: excluded from the fingerprint
 _EXTENT_ONLY = ("t_end", "max_steps", "equilibrium_tol", "checkpoint_every_steps", "checkpoint_every_seconds",
-                "output_interval", "diagnostics_every")
+                "output_interval", "diagnostics_every",
+                "stationary_window", "stationary_velocity", "stationary_rate")
 FORMAT_VERSION = 1
 #: parameters added after checkpoints of this format were first written, with the value the
 #: solver had before they existed: at that value they are left out of the fingerprint, so a
@@ -42,7 +43,9 @@ _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0,
                 "area_gradient": "shape",
                 # the solver before had a fresh response every step (0); the default reuse changes
                 # a run by ~1e-4 of max|u| (tests/model/test_step_speedups.py), so it resumes those
-                "constraint_response_tol": 0.02, "redistance_every": 0}
+                "constraint_response_tol": 0.02, "redistance_every": 0,
+                # timeacc (issue 18)
+                "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None}
 
 
 class CheckpointMismatch(ValueError):
