@@ -8,6 +8,13 @@ grid:
 sweep:
   oblate: [0.9]
   prolate: [0.9]
+  discocyte: []   # (the default config's discocytes are inherited otherwise)
+cases:            # an explicit case, for the rules that only explicit cases have (case_figure)
+  ellipsoid:
+    shape: ellipsoid
+    a: 0.3
+    b: 0.3
+    c: 0.2
 shape:
   equivalent_radius: 0.18
 model:
@@ -21,6 +28,9 @@ run:
   dt: 5.0e-6
   diagnostics_every: 5
   output_interval: 0.0125
+  stationary_window: 0.01
+  stationary_velocity: 0.1
+  stationary_rate: 0.1
 reference:
   taus: [0.87, 0.88, 0.89, 0.90, 0.91, 0.92, 0.93]
   branches: [prolate, oblate]
