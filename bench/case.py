@@ -1,0 +1,48 @@
+"""Whole case of the default sweep on one thread: wall and CPU time, steps, CPU time in diagnostics.
+
+The model and run sections of config/config.yaml with ``--gain`` (dt_gain) and ``--t-end``, the
+sweep's shape family and τ at R0 = ``shape.equivalent_radius`` on an ``--n``³ grid, FFTW and
+Numba on one thread, no checkpoints. Prints one line: times, steps, the share of the CPU time
+spent in diagnostics.measure, the final e, τ and area drift, the constraint's response solves.
+
+    python bench/case.py --n 64 --family prolate --tau 0.9 --gain 1000
+"""
+import os, sys, time, argparse
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import numba, yaml
+ap = argparse.ArgumentParser()
+ap.add_argument("--n", type=int, default=64); ap.add_argument("--family", default="prolate")
+ap.add_argument("--tau", type=float, default=0.9); ap.add_argument("--gain", type=float, default=1000)
+ap.add_argument("--t-end", type=float, default=0.05); ap.add_argument("--extra", default="")
+args = ap.parse_args()
+numba.set_num_threads(1)
+from vesiflow.grid import Grid
+from vesiflow.model import shapes
+from vesiflow.runs import diagnostics, simulate as sim
+import vesiflow
+from pathlib import Path
+cfg = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
+params = {**cfg["model"], **cfg["run"], "dt_gain": args.gain, "t_end": args.t_end, "checkpoint_every_seconds": None}
+for kv in filter(None, args.extra.split(",")):
+    k, v = kv.split("="); params[k] = float(v)
+grid = Grid(args.n)
+phi = getattr(shapes, args.family)(grid, args.tau, R0=cfg["shape"]["equivalent_radius"])
+acc = {"diag": 0.0, "n": 0}
+measure = diagnostics.measure
+def timed(*a, **k):
+    t0 = time.process_time(); r = measure(*a, **k); acc["diag"] += time.process_time() - t0; acc["n"] += 1; return r
+diagnostics.measure = timed
+from vesiflow.model import stepping
+holder = {}
+init = stepping.Stepper.__init__
+def keep(self, *a, **k):
+    init(self, *a, **k); holder["st"] = self
+stepping.Stepper.__init__ = keep
+t0, c0 = time.perf_counter(), time.process_time()
+ds = sim.simulate(phi, grid, params, threads=1)
+wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+steps = int(ds.step[-1])
+print(f"{vesiflow.__file__}: {args.family} {args.tau} n={args.n} gain={args.gain}: wall {wall:.1f} s, CPU {cpu:.1f} s, {steps} steps, "
+      f"diagnostics {acc['diag']:.1f} s CPU in {acc['n']} records ({100*acc['diag']/cpu:.0f} %), "
+      f"e {float(ds.energy[-1]):.6f} tau {float(ds.reduced_volume[-1]):.6f} area_drift {float(ds.area_drift[-1]):.3e} "
+      f"load {os.getloadavg()[0]:.1f}; response solves {getattr(holder['st'], 'response_solves', 'n/a')}, CFL retries {holder['st'].rejections}", flush=True)
