@@ -45,7 +45,7 @@ VOLATILE_VARIABLES = frozenset({"compute_time"})
 #: BLAS, SIMD width or numpy summation order changes sums by ~1e-16 relative: 1e-12 leaves a
 #: factor 1e4.
 DEFAULT_RTOL = 1e-12
-#: Rules whose output amplifies rounding (bench/rule_tolerances.py; docs/incoming-rules.md).
+#: Rules whose output amplifies rounding (bench/rule_tolerances.py; docs/validation.md, "Per-rule workflow tests").
 RTOL = {
     # 10 stabilised time steps amplify rounding: measured 4.2e-12 with one ulp more in phi0 and
     # 1.6e-12 with numpy's AVX2 loops and OpenBLAS's AVX2 kernels off (FFTW_MEASURE may also
