@@ -79,7 +79,7 @@ def test_area_and_volume_with_the_geometry_curvatures_equal_their_own():
     from vesiflow.numerics import integrals
 
     grid = Grid(32)
-    phi = shapes.oblate(grid, 0.7, R0=0.2)
+    phi = shapes.oblate(grid, 0.8, R0=0.2)  # tau 0.7 is refused at 32^3 (rim radius 0.88 cells)
     st = Stepper(grid, Params(), threads=1)
     bg = st.geometry(st.initial_state(phi))
     s, v = diagnostics.area_and_volume(bg, st.params)
