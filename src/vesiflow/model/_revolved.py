@@ -36,12 +36,7 @@ def equilibrium(family: str, tau: float):
 
 def _curvatures(shape, n: int = 4097) -> dict:
     """Dense profile (R0 = 1) with its principal curvatures (κ_p at the poles = κ_m)."""
-    from vesiflow.model import _axisym
-
-    sfrac = np.linspace(0.0, 1.0, n)
-    t = _axisym.parameter_of_arclength(shape.speed, sfrac)
-    t[0], t[-1] = 0.0, 1.0
-    cv = shape._disc.curve(shape.coefficients, t, shape.speed)
+    _, cv = shape.curve_at_arclength(n)
     lam = cv["length_scale"]
     rho, z = lam * cv["rho"], lam * cv["z"]
     km = cv["dpsi"] / (lam * cv["sigma"])

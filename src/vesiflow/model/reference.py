@@ -228,6 +228,15 @@ class AxisymmetricShape:
         return (float(2 * np.pi * lam ** 2 * ((d.w * sig) @ rho)),
                 float(np.pi * lam ** 3 * ((d.w * sig) @ (rho * rho * s))))
 
+    def curve_at_arclength(self, n: int) -> tuple[np.ndarray, dict]:
+        """``(s, curve)``: the arclength fractions ``s`` (``n`` points, 0 … 1, pole to pole) and
+        the discretised curve there (:meth:`vesiflow.model._axisym` ``curve``: ``rho``, ``z``,
+        ``psi``, ``dpsi``, ``sigma``, ``length_scale``; lengths in units of the scale)."""
+        sfrac = np.linspace(0.0, 1.0, int(n))
+        t = _axisym.parameter_of_arclength(self.speed, sfrac)
+        t[0], t[-1] = 0.0, 1.0
+        return sfrac, self._disc.curve(self.coefficients, t, self.speed)
+
     def profile(self, n: int = 257, centred: bool = True) -> dict:
         """The meridian at ``n`` points equally spaced in arclength, pole to pole.
 
@@ -239,10 +248,7 @@ class AxisymmetricShape:
         n = int(n)
         if n < 2:
             raise ValueError(f"need at least 2 profile points, got {n}")
-        sfrac = np.linspace(0.0, 1.0, n)
-        t = _axisym.parameter_of_arclength(self.speed, sfrac)
-        t[0], t[-1] = 0.0, 1.0
-        cv = self._disc.curve(self.coefficients, t, self.speed)
+        sfrac, cv = self.curve_at_arclength(n)
         lam = cv["length_scale"]
         rho, z = lam * cv["rho"], lam * cv["z"]
         rho[0] = rho[-1] = 0.0
