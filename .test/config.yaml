@@ -5,6 +5,8 @@ sweep:
   oblate: [0.9]
   prolate: [0.9]
   discocyte: []   # (the default config's discocytes are inherited otherwise)
+  dumbbell: []
+  stomatocyte: []
 shape:
   equivalent_radius: 0.18
 model:

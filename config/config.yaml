@@ -1,31 +1,40 @@
-# Default sweep: oblate (5 target reduced volumes) and prolate (5) spheroids at the membrane area
-# of a sphere of radius R0 = 0.2, and two discocytes (the oblate branch's own equilibrium profile,
-# vesiflow.model.shapes.discocyte) at R0 = 0.3, 32^3 cells on [0,1]^3, the paper's parameters,
-# stabilised time steps (dt = 2.3e-4 at 32^3, 100x the explicit bending limit) to t = 0.05, about
-# ten relaxation times Wc R0^3 / alpha at R0 = 0.2. The oblate spheroids at tau = 0.65 and 0.70 are
-# refused at 32^3 (rim curvature radius c^2/a = 0.70 and 0.88 cells < 1): the discocytes at those tau
-# replace them. Oblate tau = 0.60 and 0.55 are left out (run them at 48^3 or more).
-# The global area constraint keeps tau, the sweep's variable, where the case put it.
+# Default sweep at 64^3: 24 cases from tau = 0.52 to 0.97 on the oblate/discocyte, prolate/dumbbell
+# and stomatocyte families (measured: docs/validation.md, "The phase diagram across the tau range").
+# config/sweep32.yaml is the former 32^3 sweep (12 cases, a few minutes; energies 1-4.5 % low).
+# Resolution at 64^3 (vesiflow.model.shapes checks; thickness = thinnest part, radius = smallest
+# curvature radius, in cells):
+#   oblate spheroids (R0 = 0.2) only from tau = 0.85 (rim radius c^2/a 3.4 cells; 0.80: 2.7, 0.70: 1.75);
+#   discocytes (the oblate branch's own profile, R0 = 0.35) from tau = 0.58 (4.4 cells across the
+#     dimpled centre; tau = 0.55 is 2.7 cells and refused: the oblate branch below 0.58 needs >= 72^3
+#     at this R0, which the box bounds at 0.35 for 64^3);
+#   prolate spheroids (R0 = 0.2) down to 0.75 (pole radius a^2/c 2.4 cells), dumbbells below;
+#   stomatocytes (R0 = 0.4) 0.52-0.64 (mouth 4.3-6.8 cells wide, neck radius 2.1-3.3 cells).
+# Each run stops when stationary (window 0.01: max|u| < 0.1, e and tau changing by < 0.1 per unit
+# time, relative for e) or at the cap t = 0.05 (measured at 64^3, gain 1000: 35-70 s per case).
 grid:
-  n: 32
+  n: 64
 sweep:
-  oblate: [0.75, 0.80, 0.85, 0.90, 0.95]
-  prolate: [0.75, 0.80, 0.85, 0.90, 0.95]
-  discocyte: [0.65, 0.70]
+  oblate: [0.85, 0.90, 0.95, 0.97]
+  discocyte: [0.58, 0.62, 0.66, 0.70, 0.75, 0.80]
+  prolate: [0.75, 0.80, 0.85, 0.90, 0.95, 0.97]
+  dumbbell: [0.60, 0.65, 0.70]
+  stomatocyte: [0.52, 0.55, 0.58, 0.61, 0.64]
 shape:
   equivalent_radius: 0.2
   family_radius:
-    discocyte: 0.3   # 3.7 / 5.0 cells across the dimpled centre at 32^3 (2.4 / 3.3 cells at R0 = 0.2)
-model:              # vesiflow.model.params.Params; omitted keys take the paper's values
+    discocyte: 0.35
+    stomatocyte: 0.4
+model:
   Re: 0.01
   We: 1.0e-4
   Wc: 0.3
-  area_constraint: 1.0e+6   # global area constraint: We = 1e-4 alone lets the area fall by 4-27 % by t = 0.005
-  time_stepping: stabilised # implicit stabiliser: dt = 100x the explicit bending limit (README, "Time stepping")
+  area_constraint: 1.0e+6
+  time_stepping: stabilised
 run:
-  t_end: 0.05             # the time cap
-  stationary_window: 0.01 # stop when stationary over this window: max|u| < 0.1 and e, tau change by
-  stationary_velocity: 0.1  # < 0.1 per unit time (relative for e); measured at 32^3 without it: max|u|
-  stationary_rate: 0.1      # falls from 2-12 to 0.03-0.1 by t = 0.04, e then creeps by 0.02-0.15 per unit time
+  t_end: 0.05
+  dt_gain: 1000
   diagnostics_every: 5
   output_interval: 0.0125
+  stationary_window: 0.01
+  stationary_velocity: 0.1
+  stationary_rate: 0.1

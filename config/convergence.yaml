@@ -14,6 +14,7 @@ sweep:
   prolate: [0.80]
   discocyte: [0.62]
   stomatocyte: [0.62]
+  dumbbell: []
 shape:
   equivalent_radius: 0.2
   family_radius:

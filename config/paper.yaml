@@ -13,6 +13,8 @@ sweep:            # empty lists replace the default config's families (it is alw
   oblate: []
   prolate: []
   discocyte: []
+  dumbbell: []
+  stomatocyte: []
 cases:
   paper-ellipsoid: {shape: ellipsoid, a: 0.35, b: 0.35, c: 0.1}
   paper-dumbbell: {shape: dumbbell, alpha: 0.22, w: 0.13, r: 0.18}

@@ -9,6 +9,8 @@ sweep:
   oblate: [0.9]
   prolate: [0.9]
   discocyte: []   # (the default config's discocytes are inherited otherwise)
+  dumbbell: []
+  stomatocyte: []
 cases:            # an explicit case, for the rules that only explicit cases have (case_figure)
   ellipsoid:
     shape: ellipsoid
@@ -26,6 +28,7 @@ model:
 run:
   t_end: 5.0e-5
   dt: 5.0e-6
+  dt_gain: 100     # the default config's 1000 is inherited otherwise (dt is given: no effect on the step)
   diagnostics_every: 5
   output_interval: 0.0125
   stationary_window: 0.01
