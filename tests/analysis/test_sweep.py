@@ -151,3 +151,43 @@ def test_case_snapshots_figure_picks_the_nearest_snapshots(summaries, tmp_path):
     for times in (None, (0.0, 4e-5, 1.0)):
         path = plotting.case_snapshots(run, tmp_path / f"case-{times is None}.png", times=times)
         assert path.stat().st_size > 10_000
+
+
+def _with_attr(summary_path, key, value, folder):
+    """A copy (in ``folder``) of a case summary file with one global attribute replaced."""
+    ds = xr.load_dataset(summary_path)
+    ds.attrs[key] = value
+    out = folder / f"attr-{key}.nc"
+    write_netcdf(ds, out)
+    return out
+
+
+def test_sweep_says_whether_its_time_axis_is_physical(summaries, tmp_path, monkeypatch):
+    # the fixtures' runs take explicit steps of 5e-6 (dt * shape rate ~ 1e-2): physical time
+    sweep = sweep_dataset(summaries)
+    runs = [xr.load_dataset(p.parent / "run.nc") for p in summaries[::-1]]   # the sweep's order
+    assert list(sweep.time_axis.values) == [r.attrs["time_axis"] for r in runs] == ["physical", "physical"]
+    np.testing.assert_array_equal(sweep.time_shape_mobility, [r.attrs["time_shape_mobility"] for r in runs])
+    np.testing.assert_array_equal(sweep.time_dt_shape_rate, [r.attrs["time_dt_shape_rate"] for r in runs])
+    assert sweep.time.attrs["comment"] == "physical time for every case"
+    # one case whose run says its time is not physical (as a stabilised run's does)
+    slow = "not physical: the shape relaxes about 4.3x slower than the explicit scheme's (estimated)"
+    mixed = sweep_dataset([_with_attr(summaries[0], "time_axis", slow, tmp_path), summaries[1]])
+    assert mixed.time_axis.sel(case="prolate-tau0.900-n16").item() == slow
+    assert mixed.time.attrs["comment"].startswith("NOT physical time for 1 of 2 cases")
+    path = tmp_path / "sweep.nc"
+    write_netcdf(mixed, path)
+    assert xr.load_dataset(path).time_axis.values.tolist() == mixed.time_axis.values.tolist()
+    # the time-series figure labels its axis accordingly
+    labels = []
+
+    def record(fig, p):
+        labels.append((fig.axes[0].get_xlabel(), fig.get_suptitle()))
+        plotting._pyplot().close(fig)
+        return p
+
+    monkeypatch.setattr(plotting, "_save", record)
+    plotting.time_series(sweep, tmp_path / "a.png")
+    plotting.time_series(mixed, tmp_path / "b.png")
+    assert labels[0] == ("time", "")
+    assert labels[1][0] == "time (not physical: stabilised steps)" and "1 of 2 cases" in labels[1][1]

@@ -166,17 +166,24 @@ def shape_gallery(sweep, path) -> Path:
 
 
 def time_series(sweep, path) -> Path:
-    """Reduced bending energy, area drift and volume drift against time for every case."""
+    """Reduced bending energy, area drift and volume drift against time for every case. Where
+    the sweep's ``time_axis`` says a case's time is not physical (stabilised steps slow its
+    transients), the axis label and the title say so."""
     plt = _pyplot()
     ds = _load(sweep)
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    off = int(np.sum(ds.time_axis.values.astype(str) != "physical")) if "time_axis" in ds else 0
+    xlabel = "time" if off == 0 else "time (not physical: stabilised steps)"
     for name, ax in zip(("energy", "area_drift", "volume_drift"), axes):
         for i in range(ds.sizes["case"]):
             c = ds.isel(case=i)
             ax.plot(ds.time, c[name], lw=1, label=c.case.item())
-        ax.set_xlabel("time")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(ds[name].attrs.get("long_name", name), fontsize=8)
     axes[0].legend(fontsize=6, ncol=2)
+    if off:
+        fig.suptitle(f"time is not physical for {off} of {ds.sizes['case']} cases: the stabilised steps slow "
+                     "their transients (time_axis in sweep.nc); end states are the model's", fontsize=9)
     return _save(fig, path)
 
 

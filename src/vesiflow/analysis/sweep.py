@@ -184,6 +184,30 @@ def _crossing(tau_a, e_a, tau_b, e_b) -> float:
     return float(t[i] - diff[i] * (t[i + 1] - t[i]) / (diff[i + 1] - diff[i]))
 
 
+def _with_time_axis(out: xr.Dataset, items: Sequence[xr.Dataset]) -> xr.Dataset:
+    """Carry each run's account of its time axis (the ``time_*`` attributes of
+    :func:`vesiflow.model.stepping.time_scale_attrs`) into per-case variables, and say on the
+    common ``time`` coordinate whether it is physical time for every case."""
+    axes = np.array([str(d.attrs.get("time_axis", "unknown: the run file has no time_axis attribute"))
+                     for d in items], dtype=object)
+    out["time_axis"] = ("case", axes, {
+        "long_name": "whether the run's time is physical time: 'physical' (the shape mode relaxes at the explicit "
+                     "scheme's rate, estimated), or why not (vesiflow.model.stepping.time_scale_attrs)", "units": "1"})
+    number = lambda key: np.array([float(d.attrs.get(key, np.nan)) for d in items])  # noqa: E731
+    out["time_shape_mobility"] = ("case", number("time_shape_mobility"), {
+        "long_name": "estimated factor on the shape mode's relaxation rate from the stabilised steps "
+                     "(1: the explicit scheme's; vesiflow.model.stepping.shape_mobility)", "units": "1"})
+    out["time_dt_shape_rate"] = ("case", number("time_dt_shape_rate"), {
+        "long_name": "median step times the estimated shape-scale relaxation rate (a first-order step's error "
+                     "on that rate is about half of it)", "units": "1"})
+    off = int(np.sum(axes != "physical"))
+    comment = ("physical time for every case" if off == 0 else
+               f"NOT physical time for {off} of {len(axes)} cases (see time_axis): their steps slow the "
+               "transients, so times and rates read off this axis are not the model's; their end states are")
+    out["time"].attrs["comment"] = comment
+    return out
+
+
 def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference=None) -> xr.Dataset:
     """All cases on a ``case`` dimension (sorted by family, then target τ): coordinates
     ``family``, ``tau_target``; the scalars of :func:`case_summary`; the diagnostics of
@@ -229,6 +253,7 @@ def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference
     out["hit_time_cap"] = ("case", np.isin(reasons, ("t_end", "max_steps")).astype(np.int8), {
         "long_name": "the run ended at its time or step cap, not stationary (stop_reason t_end or max_steps)",
         "units": "1", "flag_values": np.array([0, 1], np.int8), "flag_meanings": "stopped_otherwise hit_cap"})
+    out = _with_time_axis(out, items)
     gap = np.maximum(np.abs(out.tau_initial.values - out.tau_mesh_initial.values),
                      np.abs(out.tau_final.values - out.tau_mesh_final.values))
     out["tau_estimates_gap"] = ("case", gap, {
