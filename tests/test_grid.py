@@ -40,3 +40,21 @@ def test_coords_and_attrs_round_trip():
 def test_bad_grid(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Grid(**kwargs)
+
+
+def test_box_is_a_block_of_cells():
+    g = Grid((16, 20, 12), lower=(0, -1, 0.5), upper=(1, 1, 2))
+    b = g.box((3, 0, 4), (11, 20, 12))
+    assert b.shape == (8, 20, 8)
+    for k in range(3):
+        np.testing.assert_allclose(b.spacing[k], g.spacing[k], rtol=1e-14, atol=0)
+        # the box's cell centres are the parent's, sliced (to round-off of the corners)
+        lo = (3, 0, 4)[k]
+        np.testing.assert_allclose(b.centers(k), g.centers(k)[lo:lo + b.shape[k]], rtol=0, atol=1e-15)
+    assert g.box((0, 0, 0), g.shape) == g
+
+
+@pytest.mark.parametrize("lo, hi", [((0, 0, 0), (17, 20, 12)), ((-1, 0, 0), (8, 8, 8)), ((5, 0, 0), (5, 8, 8))])
+def test_box_out_of_the_grid(lo, hi):
+    with pytest.raises(ValueError, match="Grid.box along x"):
+        Grid((16, 20, 12)).box(lo, hi)

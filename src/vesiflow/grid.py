@@ -118,6 +118,19 @@ class Grid:
         """True when the cells are cubes (dx = dy = dz)."""
         return bool(np.allclose(self.spacing, self.spacing[0], rtol=1e-12, atol=0.0))
 
+    def box(self, lo: Sequence[int], hi: Sequence[int]) -> "Grid":
+        """The grid of the cells ``lo[k] <= i < hi[k]`` of this one (``a[lo0:hi0, lo1:hi1, lo2:hi2]``
+        of an array on this grid lives on it): its corners are ``lower + lo·h`` and ``lower + hi·h``,
+        so its cell centres are this grid's to round-off."""
+        lo, hi = tuple(int(v) for v in _as_triple(lo, "lo")), tuple(int(v) for v in _as_triple(hi, "hi"))
+        for axis, a, b, n in zip("xyz", lo, hi, self.shape):
+            if not 0 <= a < b <= n:
+                raise ValueError(f"Grid.box along {axis}: need 0 <= lo < hi <= {n}, got lo = {a}, hi = {b}")
+        h = self.spacing
+        return Grid(tuple(b - a for a, b in zip(lo, hi)),
+                    lower=tuple(self.lower[k] + lo[k] * h[k] for k in range(3)),
+                    upper=tuple(self.lower[k] + hi[k] * h[k] for k in range(3)))
+
     # ------------------------------------------------------------ coordinates
     def centers(self, axis: int) -> np.ndarray:
         """Cell-centre coordinates along ``axis``, shape ``(n[axis],)``."""

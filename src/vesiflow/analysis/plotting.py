@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from vesiflow.grid import Grid
+from vesiflow.analysis.sweep import grid_of
 from vesiflow.numerics import mesh
 
 __all__ = ["initial_shapes_figure", "phase_diagram", "shape_gallery", "time_series", "cross_sections", "meridians",
@@ -145,10 +145,7 @@ def shape_gallery(sweep, path) -> Path:
     ds = _load(sweep)
     order, nrows, ncols = _by_tau(ds)
     fig = plt.figure(figsize=(2.6 * ncols, 2.8 * nrows), constrained_layout=True)
-    spacing = tuple(float(ds[c][1] - ds[c][0]) for c in "xyz")
-    # the cell-centred grid of the sweep (first centre at lower + h/2)
-    grid = Grid(ds.phi_final.shape[1:], lower=tuple(float(ds[a][0]) - 0.5 * h for a, h in zip("xyz", spacing)),
-                upper=tuple(float(ds[a][-1]) + 0.5 * h for a, h in zip("xyz", spacing)))
+    grid = grid_of(ds)
     for k, i in enumerate(order):
         c = ds.isel(case=int(i))
         ax = fig.add_subplot(nrows, ncols, k + 1, projection="3d")
@@ -157,8 +154,8 @@ def shape_gallery(sweep, path) -> Path:
             verts, faces = mesh.zero_level_mesh(phi, grid)
             ax.add_collection3d(Poly3DCollection(verts[faces], facecolors="tab:red", linewidths=0, alpha=0.9,
                                                  shade=True))
-        lim = (0, spacing[0] * phi.shape[0])
-        ax.set_xlim(lim), ax.set_ylim(lim), ax.set_zlim(lim)
+        ax.set_xlim(grid.lower[0], grid.upper[0]), ax.set_ylim(grid.lower[1], grid.upper[1])
+        ax.set_zlim(grid.lower[2], grid.upper[2])
         ax.set_box_aspect((1, 1, 1))
         ax.set_axis_off()
         ax.set_title(f"{c.family.item()} τ={float(c.tau_final):.3f}\ne={float(c.energy_final):.3f}", fontsize=8)
@@ -215,7 +212,6 @@ def meridians(sweep, path, per_branch: int = 4) -> Path:
     class (``reference_rho``, ``reference_z``), for up to ``per_branch`` cases of each class
     spread over τ; the panel title gives τ and the shape distance in cells."""
     from vesiflow.analysis.shape import meridian_points
-    from vesiflow.analysis.sweep import grid_of
 
     plt = _pyplot()
     ds = _load(sweep)

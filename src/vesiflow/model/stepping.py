@@ -395,11 +395,8 @@ class BandGeometry:
             sub_near = near
         else:
             lo, hi = bounds
-            h = grid.spacing
             self.slices = tuple(slice(a, b) for a, b in zip(lo, hi))
-            self.box_grid = Grid(tuple(b - a for a, b in zip(lo, hi)),
-                                 lower=tuple(grid.lower[k] + lo[k] * h[k] for k in range(3)),
-                                 upper=tuple(grid.lower[k] + hi[k] * h[k] for k in range(3)))
+            self.box_grid = grid.box(lo, hi)
             # scatter only what is exact: drop EDGE_CELLS next to every box edge inside the grid
             self.inner = tuple(slice(EDGE_CELLS if lo[k] > 0 else 0,
                                      (hi[k] - lo[k]) - (EDGE_CELLS if hi[k] < grid.shape[k] else 0))

@@ -217,8 +217,4 @@ class Predictor:
             return full, self.grid
         lo = [max(int(i.min()) - BOX_CELLS, 0) for i in inside]
         hi = [min(int(i.max()) + 1 + BOX_CELLS, n) for i, n in zip(inside, self.grid.shape)]
-        h = self.grid.spacing
-        grid = Grid(tuple(b - a for a, b in zip(lo, hi)),
-                    lower=tuple(self.grid.lower[k] + lo[k] * h[k] for k in range(3)),
-                    upper=tuple(self.grid.lower[k] + hi[k] * h[k] for k in range(3)))
-        return tuple(slice(a, b) for a, b in zip(lo, hi)), grid
+        return tuple(slice(a, b) for a, b in zip(lo, hi)), self.grid.box(lo, hi)
