@@ -10,7 +10,10 @@ sweep runs one case per core) for FFTW and every Numba kernel.
 After ``--warm`` warm-up steps (numba compilation, FFTW plans), ``--steps`` steps are timed one
 by one, each followed by one timing of the *floor*: the 8 real-to-real 3-D transforms that one
 projection step needs (three Helmholtz solves of two DSTs, one Poisson solve of two DCTs), run
-on a separate solver's FFTW plans, so that floor and step share the machine's load. The table
+on a separate solver's FFTW plans, so that floor and step share the machine's load. The floor is
+always FFTW's eight 3-D r2r plans (a solver made with ``dst1="fftw"``), the issue's reference,
+even though the stepped solver takes the DST-I of the velocity by a real DFT (``dst1="rfft"``,
+cheaper than FFTW's r2r). The table
 gives per N the medians over those steps of the time in *forces* (band box + geometry + bending
 and elastic forces + scatter), *fluid* (FluidSolver.step and the implicit constraint's
 rank-one correction), *transport* (WENO5 of φ and r0, one pass on the transport box),
@@ -68,11 +71,17 @@ clock = time.perf_counter
 
 
 def floor_ms(solver: fluid.FluidSolver) -> float:
-    """One execution of the 8 transforms of a walled projection step (ms)."""
+    """One execution of the 8 transforms of a walled projection step (ms): the plans of a solver
+    made with ``dst1="fftw"`` (FFTW's 3-D r2r plans, the issue's reference, whatever the stepped
+    solver uses)."""
     t0 = clock()
     for plan in solver.plans.values():
         plan.execute()
     return 1e3 * (clock() - t0)
+
+
+#: the floor's solver: FFTW's 3-D r2r plans (``dst1="fftw"``; older sources have only those)
+_FFTW_R2R = {"dst1": "fftw"} if hasattr(fluid, "DST1_METHODS") else {}
 
 
 def initial_shape(grid: Grid, shape: str) -> np.ndarray:
@@ -89,7 +98,7 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
     phi = initial_shape(grid, shape)
     timings: dict = {}
     st = Stepper(grid, params, threads=threads, box=box, timings=timings)
-    ref = fluid.FluidSolver(grid, params.Re, threads=threads)
+    ref = fluid.FluidSolver(grid, params.Re, threads=threads, **_FFTW_R2R)
     s = st.initial_state(phi)
     for _ in range(warm):
         s = st.step(s, st.stable_dt(s))
@@ -186,6 +195,9 @@ def main(argv=None):
                   f"({100 * r['box_fraction']:.0f} % of the grid), last dt {r['dt']:.3g}, "
                   f"{r['rejections']} CFL retries", flush=True)
     n = 64 if 64 in rows else max(rows)
+    print(f"N={n} floor_ms={rows[n]['floor']:.1f} step/floor={rows[n]['step'] / rows[n]['floor']:.2f} "
+          f"(response solves {rows[n]['solves']} in the {args.steps if n < 128 else max(5, args.steps // 3)} "
+          f"timed steps after {args.warm} warm-up steps, amortised over them)")
     print(f"N={n} step_ms={rows[n]['step']:.1f}")
 
 

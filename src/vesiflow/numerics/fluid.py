@@ -51,7 +51,8 @@ FFT diagonalisation (exact to round-off)
 ``L`` is diagonalised by the DCT-II (FFTW ``REDFT10``, inverse ``REDFT01``) along every
 axis; the Helmholtz operator ``α − Δ_h`` of component ``a`` by the DST-I (``RODFT00``,
 ``n − 1`` interior faces) along axis ``a`` and the DST-II (``RODFT10``, inverse ``RODFT01``)
-along the two others. The eigenvalues used are those of the discrete operators (see
+along the two others (the DST-I by a real DFT of ``n`` points by default, see the ``dst1``
+option of :class:`FluidSolver`). The eigenvalues used are those of the discrete operators (see
 :mod:`vesiflow.numerics._r2r`). With ``boundary="periodic"`` every operator is diagonalised by the
 real DFT (``rfftn``).
 
@@ -115,7 +116,7 @@ from numba import njit, prange  # noqa: E402
 
 from vesiflow._checks import nonnegative_finite, positive_finite  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
-from vesiflow.numerics import _r2r  # noqa: E402
+from vesiflow.numerics import _dst1, _r2r  # noqa: E402
 
 __all__ = [
     "BOUNDARIES",
@@ -133,6 +134,11 @@ __all__ = [
 ]
 
 BOUNDARIES = ("wall", "periodic")
+
+#: how a walled solver takes the DST-I of each velocity component along its own axis:
+#: ``"rfft"`` through a real DFT of ``n`` points (:mod:`vesiflow.numerics._dst1`), ``"fftw"``
+#: by FFTW's ``RODFT00`` inside the 3-D r2r plan
+DST1_METHODS = ("rfft", "fftw")
 
 
 # =============================================================================
@@ -684,6 +690,13 @@ class FluidSolver:
         the user cache directory (what :func:`vesiflow.runs.simulate.simulate` passes by
         default); ``False`` → memory only; a path → that file. Within a process FFTW always
         reuses its wisdom.
+    dst1 : {"rfft", "fftw"}
+        With walls, how the DST-I of each velocity component along its own axis is taken:
+        ``"rfft"`` (default) by a real DFT of ``n`` points with O(n) pre- and post-processing
+        (:mod:`vesiflow.numerics._dst1`; FFTW's ``r2c`` has SIMD codelets, its ``RODFT00`` has
+        none and works on the ``2 n``-point odd extension), the DST-II pair over the tangential
+        axes by FFTW; ``"fftw"``: one FFTW 3-D r2r plan per component and direction (the path
+        before; the same velocity to round-off, ``tests/numerics/test_fluid.py``).
 
     Attributes
     ----------
@@ -699,7 +712,7 @@ class FluidSolver:
     def __init__(self, grid: Grid, Re: float = 0.01, boundary: str = "wall", threads: int | None = None,
                  *, rotational: bool = True, convection: bool = True, stabiliser=(0.0, 0.0),
                  stabiliser_cut=(0.0, 0.0),
-                 planner_effort: str = "FFTW_MEASURE", wisdom_file=None):
+                 planner_effort: str = "FFTW_MEASURE", wisdom_file=None, dst1: str = "rfft"):
         self.grid = _check_grid(grid)
         self.stabiliser = stabiliser
         self.stabiliser_cut = stabiliser_cut
@@ -717,6 +730,9 @@ class FluidSolver:
         if planner_effort not in _r2r.PLANNER_EFFORTS:
             raise ValueError(f"planner_effort must be one of {_r2r.PLANNER_EFFORTS}, got {planner_effort!r}")
         self.planner_effort = planner_effort
+        if dst1 not in DST1_METHODS:
+            raise ValueError(f"dst1 must be one of {DST1_METHODS}, got {dst1!r}")
+        self.dst1 = dst1
         self.rotational = bool(rotational)
         self.convection = bool(convection)
         self.shape = tuple(grid.shape)
@@ -786,19 +802,40 @@ class FluidSolver:
         self._buf = []
         self._view = []
         self._eig = []
+        self._rfft = {}
         for a, shape in enumerate(self.face_shapes):
             buf = pyfftw.empty_aligned(shape, dtype=np.float64)
             view = buf[_sl(a, _INNER)]
-            fwd = ["FFTW_RODFT00" if b == a else "FFTW_RODFT10" for b in range(3)]
-            inv = ["FFTW_RODFT00" if b == a else "FFTW_RODFT01" for b in range(3)]
-            self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, (0, 1, 2), fwd)
-            self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, (0, 1, 2), inv)
+            if self.dst1 == "fftw":
+                fwd = ["FFTW_RODFT00" if b == a else "FFTW_RODFT10" for b in range(3)]
+                inv = ["FFTW_RODFT00" if b == a else "FFTW_RODFT01" for b in range(3)]
+                self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, (0, 1, 2), fwd)
+                self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, (0, 1, 2), inv)
+            else:
+                # the DST-II pair over the two tangential axes by FFTW, the DST-I along the
+                # component's own axis by a real DFT of n points (vesiflow.numerics._dst1); the
+                # r2c buffers and plan are shared by the components whose views have one shape
+                tang = tuple(b for b in range(3) if b != a)
+                self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, tang, ["FFTW_RODFT10"] * 2)
+                self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, tang, ["FFTW_RODFT01"] * 2)
+                rshape, cshape = _dst1.work_shapes(shape, a)
+                if rshape not in self._rfft:
+                    r = pyfftw.empty_aligned(rshape, dtype=np.float64)
+                    c = pyfftw.empty_aligned(cshape, dtype=np.complex128)
+                    key = f"dst1_r2c_{len(self._rfft)}"
+                    self._rfft[rshape] = (r, c, self._plan(key, r, c, (1,), "FFTW_FORWARD"))
+                    r[...] = 0.0
             buf[...] = 0.0
             self._buf.append(buf)
             self._view.append(view)
             self._eig.append(tuple(
                 _r2r.eig_dst1(n[b], h[b]) if b == a else _r2r.eig_dst2(n[b], h[b]) for b in range(3)))
         self._offsets = tuple(tuple(int(b == a) for b in range(3)) for a in range(3))
+        if self.dst1 == "rfft":
+            #: per component: the buffer's DST-I view, the r2c buffers and plan, the weights
+            self._dst1_work = tuple(
+                (_dst1.transform_view(self._buf[a], a), *self._rfft[_dst1.work_shapes(self.face_shapes[a], a)[0]],
+                 _dst1.weights(n[a])) for a in range(3))
         self._pbuf = pyfftw.empty_aligned(self.shape, dtype=np.float64)
         self._plan("poisson_fwd", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT10"] * 3)
         self._plan("poisson_inv", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT01"] * 3)
@@ -886,14 +923,45 @@ class FluidSolver:
         (interior faces); ``c5 = c3 = 0`` is the plain Helmholtz solve."""
         if self.boundary == "wall":
             for a in range(3):
-                self.plans[f"helmholtz_fwd_{'xyz'[a]}"].execute()
-                self._scale(a, self._buf[a], self._eig[a], self._offsets[a], alpha, c5, c3, k3, k1)
-                self.plans[f"helmholtz_inv_{'xyz'[a]}"].execute()
+                self._helmholtz_component(a, alpha, c5, c3, k3, k1)
         else:
             self.plans["helmholtz_fwd"].execute()
             for a in range(3):
                 self._scale("periodic", self._vhat[a], self._peig, (0, 0, 0), alpha, c5, c3, k3, k1)
             self.plans["helmholtz_inv"].execute()
+
+    def _helmholtz_component(self, a, alpha, c5=0.0, c3=0.0, k3=0.0, k1=0.0):
+        """Velocity buffer ``a`` ← the Helmholtz solve of itself (walls; interior faces)."""
+        fwd, inv = self.plans[f"helmholtz_fwd_{'xyz'[a]}"], self.plans[f"helmholtz_inv_{'xyz'[a]}"]
+        if self.dst1 == "fftw":
+            fwd.execute()
+            self._scale(a, self._buf[a], self._eig[a], self._offsets[a], alpha, c5, c3, k3, k1)
+            inv.execute()
+            return
+        # DST-II ⊗ DST-II over the tangential axes, the DST-I along axis a (pre, r2c, post), the
+        # multiplier, the DST-I again (its own inverse) and the DST-III ⊗ DST-III: the post of
+        # the first DST-I, the multiplier and the pre of the second are one pass
+        view, r, c, r2c, w = self._dst1_work[a]
+        fwd.execute()
+        _dst1.pre(view, r, w)
+        r2c.execute()
+        _dst1.post_scale_pre(c, view, self._symbol_dst1(a, alpha, c5, c3, k3, k1), r, w, 2.0)
+        r2c.execute()
+        _dst1.post(c, view, 2.0)
+        inv.execute()
+
+    def _symbol_dst1(self, a, alpha, c5, c3, k3, k1):
+        """:meth:`_symbol` of component ``a`` in the order of its DST-I view
+        (:func:`vesiflow.numerics._dst1.transform_view`), C-contiguous, cached alike."""
+        key = (alpha, c5, c3, k3, k1)
+        hit = self._symbols.get(("dst1", a))
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        s = np.ascontiguousarray(_dst1.transform_view(
+            self._symbol(a, self._eig[a], alpha, c5, c3, k3, k1), a))
+        self._symbols.pop(a)  # only the view's order is kept on this path
+        self._symbols[("dst1", a)] = (key, s)
+        return s
 
     def solve_poisson(self, rhs) -> np.ndarray:
         """Solve ``L p = rhs − mean(rhs)`` (7-point Laplacian, Neumann walls or periodic).
@@ -961,10 +1029,7 @@ class FluidSolver:
         if self.boundary == "wall":
             view = self._view[component]
             view[...] = rhs[_sl(component, _INNER)]
-            self.plans[f"helmholtz_fwd_{'xyz'[component]}"].execute()
-            self._scale(component, self._buf[component], self._eig[component], self._offsets[component],
-                        alpha, c5, c3)
-            self.plans[f"helmholtz_inv_{'xyz'[component]}"].execute()
+            self._helmholtz_component(component, alpha, c5, c3)
             return self._buf[component].copy()
         self._pbuf[...] = rhs
         self.plans["poisson_fwd"].execute()

@@ -1,0 +1,116 @@
+"""Tests of the DST-I through a real DFT of n points (vesiflow.numerics._dst1, speed issue 19).
+
+Tolerances. The pre-processing is exact to one rounding per point and the DFT is FFTW's
+(backward stable, O(ε log n)); the post-processing's running sum of up to n/2 terms adds at
+most n/2 roundings of max|F|, i.e. 32 ε ≈ 4e-15 relative at n = 64. Measured against FFTW's
+``RODFT00``: ≤ 1.7e-15 relative on every size below. 1e-13 keeps a margin of ~30 over the
+bound and still catches any wrong weight, sign or index (an O(1) relative error).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyfftw
+import pytest
+
+from vesiflow.numerics import _dst1
+
+SIZES = [2, 3, 7, 8, 9, 16, 63, 64]   # odd, even, prime, powers of two and not
+TOL = 1e-13
+
+
+def _buffers(face_shape, axis):
+    buf = np.ascontiguousarray(np.zeros(face_shape))
+    rshape, cshape = _dst1.work_shapes(face_shape, axis)
+    r = pyfftw.empty_aligned(rshape, dtype=np.float64)
+    c = pyfftw.empty_aligned(cshape, dtype=np.complex128)
+    r2c = pyfftw.FFTW(r, c, axes=(1,), direction="FFTW_FORWARD", flags=("FFTW_ESTIMATE",), threads=1)
+    return buf, r, c, r2c
+
+
+def _interior(a, axis):
+    index = [slice(None)] * 3
+    index[axis] = slice(1, -1)
+    return tuple(index)
+
+
+def _rodft00(x, axis):
+    """FFTW's RODFT00 of ``x`` along ``axis`` (the reference)."""
+    x = x.copy()
+    plan = pyfftw.FFTW(x, x, axes=(axis,), direction=["FFTW_RODFT00"], flags=("FFTW_ESTIMATE",), threads=1)
+    plan.execute()
+    return x
+
+
+def _dst1_rfft(buf, axis, r, c, r2c, factor=2.0):
+    view = _dst1.transform_view(buf, axis)
+    _dst1.pre(view, r, _dst1.weights(buf.shape[axis] - 1))
+    r2c.execute()
+    _dst1.post(c, view, factor)
+
+
+@pytest.mark.parametrize("n", SIZES)
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_matches_fftw_rodft00(n, axis, rng):
+    """Random interior faces: the result is FFTW's RODFT00 along the axis; the wall faces are
+    neither read (garbage there changes nothing) nor written (they keep their values)."""
+    shape = [5, 6, 4]
+    shape[axis] = n + 1
+    buf, r, c, r2c = _buffers(tuple(shape), axis)
+    buf[...] = rng.standard_normal(buf.shape)
+    walls = [slice(None)] * 3
+    walls[axis] = [0, n]
+    walls = tuple(walls)
+    wall_values = buf[walls].copy()
+    ref = _rodft00(buf[_interior(buf, axis)], axis)
+    _dst1_rfft(buf, axis, r, c, r2c)
+    got = buf[_interior(buf, axis)]
+    assert np.abs(got - ref).max() <= TOL * np.abs(ref).max()
+    assert np.array_equal(buf[walls], wall_values)
+
+
+@pytest.mark.parametrize("n", [7, 16])
+def test_sine_modes(n):
+    """Manufactured: the mode sin(π m j / n) on the faces j = 0 … n transforms to n δ_{km}
+    (FFTW's unnormalised 2 Σ_j f_j sin(π j k / n)), for every m = 1 … n−1."""
+    j = np.arange(n + 1)
+    for m in range(1, n):
+        buf, r, c, r2c = _buffers((1, n + 1, 1), 1)
+        buf[0, :, 0] = np.sin(np.pi * m * j / n)
+        _dst1_rfft(buf, 1, r, c, r2c)
+        expect = np.zeros(n - 1)
+        expect[m - 1] = n
+        assert np.abs(buf[0, 1:-1, 0] - expect).max() <= TOL * n
+
+
+@pytest.mark.parametrize("n", [9, 64])
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_post_scale_pre_is_the_composition(n, axis, rng):
+    """post × multiplier, then pre, in one pass: a DST-I, a point-wise multiplier in the view's
+    order and a second DST-I equal FFTW's RODFT00 · s · RODFT00 (the factor 2 of each FFTW
+    transform included)."""
+    shape = [n, n, n]
+    shape[axis] = n + 1
+    buf, r, c, r2c = _buffers(tuple(shape), axis)
+    buf[...] = rng.standard_normal(buf.shape)
+    inner = _interior(buf, axis)
+    s = rng.uniform(0.5, 2.0, buf[inner].shape)
+    ref = _rodft00(_rodft00(buf[inner], axis) * s, axis)
+    view = _dst1.transform_view(buf, axis)
+    w = _dst1.weights(n)
+    _dst1.pre(view, r, w)
+    r2c.execute()
+    _dst1.post_scale_pre(c, view, np.ascontiguousarray(_dst1.transform_view(s, axis)), r, w, 2.0)
+    r2c.execute()
+    _dst1.post(c, view, 2.0)
+    assert np.abs(buf[inner] - ref).max() <= TOL * np.abs(ref).max()
+
+
+def test_layout():
+    """The view puts the transform axis in the middle and keeps the buffer's memory."""
+    buf = np.zeros((4, 6, 9))
+    for axis in range(3):
+        v = _dst1.transform_view(buf, axis)
+        assert v.shape[1] == buf.shape[axis] and np.shares_memory(v, buf)
+    assert _dst1.work_shapes((4, 6, 9), 2) == ((4, 8, 6), (4, 5, 6))
+    assert np.allclose(_dst1.weights(4), [0.0, np.sqrt(0.5), 1.0, np.sqrt(0.5)], rtol=0, atol=1e-15)
