@@ -779,3 +779,21 @@ def test_velocity_summary(boundary, rng):
     assert abs(div - ref) < 1e-13 * ref
     with pytest.raises(ValueError, match="u"):
         F.velocity_summary(u[:2], g)
+
+
+def test_subtract_scaled(rng):
+    """The constraint's rank-one update in one pass: u −= y w bit for bit as NumPy's, and the
+    returned max |u| is NumPy's of the result exactly (a maximum has no round-off); NaN
+    anywhere gives NaN (the run's blow-up check relies on it); bad arrays are refused."""
+    g = Grid((12, 10, 14))
+    u = random_velocity(g, rng)
+    w = random_velocity(g, rng)
+    ref = tuple(a - 0.37 * b for a, b in zip(u, w))
+    got = tuple(a.copy() for a in u)
+    top = F.subtract_scaled(got, w, 0.37)
+    assert all(np.array_equal(a, b) for a, b in zip(got, ref))
+    assert top == max(np.abs(c).max() for c in ref)
+    got[1][3, 4, 5] = np.nan
+    assert math.isnan(F.subtract_scaled(got, w, 0.0))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        F.subtract_scaled((u[0][:, ::2],), (w[0][:, ::2],), 1.0)

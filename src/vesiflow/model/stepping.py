@@ -568,6 +568,8 @@ class Stepper:
         #: the last multiplier x of the implicit constraint (the guess of the next step)
         self._multiplier = 0.0
         self._cache: tuple | None = None
+        #: ``(u, max |u|)`` of the last velocity whose maximum was taken (:meth:`speed`)
+        self._speed: tuple | None = None
         #: the low-pass filter of φ and r0 after each transport step (None: filter_order 0)
         self.lowpass = (filtering.LowPass(grid.shape, params.filter_order, periodic=self.periodic)
                         if params.filter_order else None)
@@ -598,9 +600,23 @@ class Stepper:
         self._cache = (state.phi, state.r0, geo)
         return geo
 
+    def speed(self, state_or_u) -> float:
+        """``max |u|`` over the three face arrays of a State's velocity (or of a velocity tuple),
+        NaN if any entry is NaN. Taken once per step: the step's rank-one correction computes it
+        (:func:`~vesiflow.numerics.fluid.subtract_scaled`) and the CFL check, the run's blow-up
+        check and the next :meth:`stable_dt` reuse it for the same tuple of arrays (a State's
+        velocity is never modified in place)."""
+        u = state_or_u.u if isinstance(state_or_u, State) else state_or_u
+        hit = self._speed
+        if hit is not None and hit[0] is u:
+            return hit[1]
+        speed = float(max(np.abs(c).max() for c in u))
+        self._speed = (u, speed)
+        return speed
+
     def stable_dt(self, state: State) -> float:
         """``dt_safety · min`` of the limits (:func:`time_step_limits`) at the current velocity."""
-        speed = float(max(np.abs(c).max() for c in state.u))
+        speed = self.speed(state)
         lim = time_step_limits(self.grid, self.params, speed, area=self.reference_area)
         return self.params.dt_safety * min(lim.values())
 
@@ -662,24 +678,24 @@ class Stepper:
         else:
             u, p = self.fluid.step(state.u, force, dt, p=state.p)
         v = fluid.faces_to_centers(u, box=tbox)
-        w, pw = self._constraint_response(geo, g, dt)
-        vw = fluid.faces_to_centers(w, box=tbox)
+        w, pw, vw = self._constraint_response(geo, g, dt, tbox)
         c = kappa * dt * self.grid.cell_volume / self.reference_area
         g_u = c * _dot(g, v[local])
         a = c * _dot(g, vw[local])
         x = (g_u + guess * a) / (1.0 + a)         # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
         y = x - guess
-        for ua, wa in zip(u, w):
-            ua -= y * wa
+        self._speed = (u, fluid.subtract_scaled(u, w, y))   # u −= y w, and max |u| (one pass)
         v -= y * vw
-        p -= y * pw
+        fluid.subtract_scaled((p,), (pw,), y)
         self.fluid.pressure = p
         self._multiplier = x
         return u, p, v
 
-    def _constraint_response(self, geo, g, dt):
-        """``(w, p_w)``: the fluid step from rest with the force g (the exact part of the box's
-        area gradient) and no pressure, and its pressure.
+    def _constraint_response(self, geo, g, dt, tbox=None):
+        """``(w, p_w, v_w)``: the fluid step from rest with the force g (the exact part of the
+        box's area gradient) and no pressure, its pressure, and its cell-centre velocity on the
+        transport box ``tbox`` (:func:`~vesiflow.numerics.fluid.faces_to_centers`; kept with the
+        response while the box stays).
 
         Solved afresh (one more fluid solve) unless the last solved response is within
         ``params.constraint_response_tol``: ``‖g − g_ref‖ ≤ tol ‖g_ref‖`` (full-grid 2-norms,
@@ -695,7 +711,9 @@ class Stepper:
             inside = g_ref[cells]
             diff2 = float(np.sum((g - inside) ** 2)) + ref["norm2"] - _dot(inside, inside)
             if diff2 <= tol * tol * ref["norm2"]:
-                return ref["w"], ref["p"]
+                if ref["box"] != tbox:
+                    ref["box"], ref["v"] = tbox, fluid.faces_to_centers(ref["w"], box=tbox)
+                return ref["w"], ref["p"], ref["v"]
         t0 = _time.perf_counter()
         g_full = np.zeros((3,) + self.grid.shape)
         g_full[cells] = g
@@ -705,10 +723,11 @@ class Stepper:
             w, pw = self.fluid.step(self.fluid.zeros_velocity(), g_full, dt, p=np.zeros(self.grid.shape))
         finally:
             self.fluid.pressure, self.fluid.convection = pressure, convection
-        self._response = {"dt": dt, "g": g_full, "norm2": _dot(g, g), "w": w, "p": pw}
+        vw = fluid.faces_to_centers(w, box=tbox)
+        self._response = {"dt": dt, "g": g_full, "norm2": _dot(g, g), "w": w, "p": pw, "box": tbox, "v": vw}
         self.response_solves += 1
         self._lap("constraint", t0)
-        return w, pw
+        return w, pw, vw
 
     def _cfl_rejection(self, state, geo, force, dt, u, p, v):
         """Redo the fluid step with a smaller dt while ``dt · max|uⁿ⁺¹| > cfl · Δx`` (the
@@ -716,7 +735,7 @@ class Stepper:
         only, so a retry costs one fluid step. Returns the accepted ``(dt, u, p, v)``."""
         h = self.grid.dx
         for _ in range(MAX_REJECTIONS):
-            speed = float(max(np.abs(c).max() for c in u))
+            speed = self.speed(u)
             if not math.isfinite(speed) or dt * speed <= self.params.cfl * h * (1 + 1e-12):
                 break
             dt = self.params.dt_safety * self.params.cfl * h / speed

@@ -131,6 +131,7 @@ __all__ = [
     "vector_laplacian",
     "convection",
     "velocity_summary",
+    "subtract_scaled",
 ]
 
 BOUNDARIES = ("wall", "periodic")
@@ -609,6 +610,37 @@ def _velocity_summary_wall(ux, uy, uz, ihx, ihy, ihz):
                      + (uz[i, j, k + 1] - uz[i, j, k]) * ihz)
                 div = max(div, abs(d))
     return sq, top, div
+
+
+@njit(cache=True)
+def _subtract_scaled(a, b, y):
+    """``a −= y b`` in place over two flat arrays; returns ``max |a|`` after (NaN if any entry
+    is NaN, as NumPy's ``max``)."""
+    top = 0.0
+    bad = False
+    for m in range(a.size):
+        v = a[m] - y * b[m]
+        a[m] = v
+        x = abs(v)
+        top = max(top, x)
+        bad |= x != x
+    return np.nan if bad else top
+
+
+def subtract_scaled(u, w, y: float) -> float:
+    """``u_a −= y w_a`` in place for every array of the sequence ``u`` (the three faces of a
+    velocity, or one pressure) with ``w`` of the same shapes, in one pass each without a
+    temporary; returns ``max |u|`` after the update (NaN if any entry is NaN). The rank-one
+    correction of the implicit area constraint (:mod:`vesiflow.model.stepping`); equal bit for
+    bit to NumPy's ``u_a -= y * w_a``."""
+    top = 0.0
+    for ua, wa in zip(u, w):
+        if ua.shape != wa.shape or not ua.flags.c_contiguous or ua.dtype != np.float64:
+            raise ValueError(f"subtract_scaled needs C-contiguous float64 arrays of equal shapes, got "
+                             f"{ua.shape} {ua.dtype} and {wa.shape}")
+        m = _subtract_scaled(ua.reshape(-1), np.ascontiguousarray(wa, dtype=np.float64).reshape(-1), float(y))
+        top = top if top != top else (m if m != m else max(top, m))   # NaN sticks
+    return float(top)
 
 
 def velocity_summary(u, grid: Grid, boundary: str | None = None) -> tuple[float, float, float]:

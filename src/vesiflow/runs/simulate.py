@@ -448,7 +448,7 @@ def _loop(stepper, state, params, watchers, diag, flag, saver):
                                   f"{max(float(np.abs(c).max()) for c in state.u):.3g}, dt = {dt:.3g}") from err
         dt = new.t - state.t
         state = new
-        speed = max(float(np.abs(c).max()) for c in state.u)
+        speed = stepper.speed(state)   # max |u|, taken once per step (the CFL check's)
         if not math.isfinite(speed) or speed > BLOWUP_VELOCITY:
             raise SimulationError(f"blow-up at step {state.step}, t = {state.t:.6g}: max |u| = {speed:.3g} "
                                   f"(bound {BLOWUP_VELOCITY:g}); dt = {dt:.3g}")
