@@ -549,6 +549,14 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
                 bz[i, j, k] = alpha * uz[i, j, k] + f - (p[i, j, k] - p[i, j, k - 1]) * ihz - re_conv * n
 
 
+@njit(cache=True, inline="always")
+def _cell_div(wx, wy, wz, ihx, ihy, ihz, i, j, k):
+    """The MAC divergence ``Σ_a (w_a[i+1] − w_a[i]) / h_a`` of cell ``(i, j, k)`` (walls: face arrays)."""
+    return ((wx[i + 1, j, k] - wx[i, j, k]) * ihx
+            + (wy[i, j + 1, k] - wy[i, j, k]) * ihy
+            + (wz[i, j, k + 1] - wz[i, j, k]) * ihz)
+
+
 @njit(parallel=True, cache=True)
 def _div_wall(wx, wy, wz, ihx, ihy, ihz, rot, p, d, p_new):
     """``d = D w`` (w with zero wall faces) and ``p_new = p − rot · d``."""
@@ -556,9 +564,7 @@ def _div_wall(wx, wy, wz, ihx, ihy, ihz, rot, p, d, p_new):
     for i in prange(nx):
         for j in range(ny):
             for k in range(nz):
-                v = ((wx[i + 1, j, k] - wx[i, j, k]) * ihx
-                     + (wy[i, j + 1, k] - wy[i, j, k]) * ihy
-                     + (wz[i, j, k + 1] - wz[i, j, k]) * ihz)
+                v = _cell_div(wx, wy, wz, ihx, ihy, ihz, i, j, k)
                 d[i, j, k] = v
                 p_new[i, j, k] = p[i, j, k] - rot * v
 
@@ -606,9 +612,7 @@ def _velocity_summary_wall(ux, uy, uz, ihx, ihy, ihz):
     for i in range(nx):
         for j in range(ny):
             for k in range(nz):
-                d = ((ux[i + 1, j, k] - ux[i, j, k]) * ihx + (uy[i, j + 1, k] - uy[i, j, k]) * ihy
-                     + (uz[i, j, k + 1] - uz[i, j, k]) * ihz)
-                div = max(div, abs(d))
+                div = max(div, abs(_cell_div(ux, uy, uz, ihx, ihy, ihz, i, j, k)))
     return sq, top, div
 
 
