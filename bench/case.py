@@ -48,5 +48,5 @@ wall, cpu = time.perf_counter() - t0, time.process_time() - c0
 steps = int(ds.step[-1])
 print(f"{vesiflow.__file__}: {args.family} {args.tau} n={args.n} gain={args.gain}: wall {wall:.1f} s, CPU {cpu:.1f} s, {steps} steps, "
       f"diagnostics {acc['diag']:.1f} s CPU in {acc['n']} records ({100*acc['diag']/cpu:.0f} %), "
-      f"e {float(ds.energy[-1]):.6f} tau {float(ds.reduced_volume[-1]):.6f} area_drift {float(ds.area_drift[-1]):.3e} "
+      f"e {float(ds.energy[-1]):.9f} tau {float(ds.reduced_volume[-1]):.9f} area_drift {float(ds.area_drift[-1]):.6e} "
       f"load {os.getloadavg()[0]:.1f}; response solves {getattr(holder['st'], 'response_solves', 'n/a')}, CFL retries {holder['st'].rejections}", flush=True)

@@ -1,8 +1,11 @@
 """Cost of the real-to-real 3-D transforms of the walled fluid step, and of the alternatives
 considered for issue 19 (one thread, process CPU time, median of ``--reps`` executions).
 
-Rows: the solver's own eight plans (``FluidSolver.plans``: per velocity component a DST-I along
-its own axis and DST-II along the two others, forward and inverse; the DCT-II Poisson pair);
+Rows: FFTW's eight 3-D r2r plans of a step (``FluidSolver(dst1="fftw").plans``: per velocity
+component a DST-I along its own axis and DST-II along the two others, forward and inverse; the
+DCT-II Poisson pair: the floor of ``bench/step.py``); one Helmholtz solve per component
+(forward transform, multiplier, inverse) by those plans and by the solver's default path (the
+DST-I by a real DFT of n points, ``dst1="rfft"``);
 the same velocity transform split into a 2-D DST-II over the tangential axes and a 1-D DST-I
 along the normal one (where the time goes); every kind again in float32 (what lead 3, float32
 transforms, would save); and the real DFT of the same size (what FFTW's r2c kinds cost, for
@@ -38,6 +41,20 @@ def cpu_ms(fn, reps: int) -> float:
     return 1e3 * statistics.median(times)
 
 
+def alternated(fns: dict, reps: int) -> dict:
+    """Median CPU ms of each function, the functions run in turn in every repetition (so that
+    they share the machine's load)."""
+    for fn in fns.values():
+        fn()
+    times = {k: [] for k in fns}
+    for _ in range(reps):
+        for k, fn in fns.items():
+            t0 = time.process_time()
+            fn()
+            times[k].append(time.process_time() - t0)
+    return {k: 1e3 * statistics.median(v) for k, v in times.items()}
+
+
 def plan(shape, kinds, axes, dtype, effort="FFTW_MEASURE"):
     buf = pyfftw.empty_aligned(shape, dtype=dtype)
     obj = pyfftw.FFTW(buf, buf, axes=axes, direction=kinds, flags=(effort,), threads=1)
@@ -52,13 +69,36 @@ def main(argv=None):
     args = ap.parse_args(argv)
     n, reps = args.n, args.reps
     print(f"N = {n}, one thread, CPU ms per execution (median of {reps}); load average {os.getloadavg()[0]:.2f}")
-    solver = fluid.FluidSolver(Grid(n), threads=1)
+    solver = fluid.FluidSolver(Grid(n), threads=1, dst1="fftw")
     total = 0.0
     for name, obj in solver.plans.items():
         ms = cpu_ms(obj.execute, reps)
         total += ms
-        print(f"{'solver ' + name:44s} {ms:7.2f}")
-    print(f"{'solver: the 8 transforms of a step':44s} {total:7.2f}")
+        print(f"{'r2r ' + name:44s} {ms:7.2f}")
+    print(f"{'r2r: the 8 transforms of a step (the floor)':44s} {total:7.2f}")
+    # one Helmholtz solve of each component (forward, multiplier, inverse): FFTW's 3-D r2r plans
+    # against the DST-I by a real DFT of n points (the solver's default), alternated
+    fast = fluid.FluidSolver(Grid(n), threads=1)
+    for s in (solver, fast):
+        for buf in s._buf:
+            buf[...] = 0.0
+            buf[(slice(1, -1),) * 3] = np.random.default_rng(1).standard_normal(buf[(slice(1, -1),) * 3].shape)
+    sums = {"fftw": 0.0, "rfft": 0.0}
+    for s in (solver, fast):
+        for a in range(3):
+            s._helmholtz_component(a, 1e4)
+        # the multipliers set to the normalisation alone, so that repeated solves neither decay
+        # to subnormal numbers (which slow every operation down) nor grow
+        for _, arr in s._symbols.values():
+            arr[...] = 1.0 / s._norm
+    for a in range(3):
+        times = alternated({tag: (lambda s=s: s._helmholtz_component(a, 1e4))
+                            for tag, s in (("fftw", solver), ("rfft", fast))}, reps)
+        for tag, ms in times.items():
+            sums[tag] += ms
+            print(f"{'Helmholtz solve ' + 'xyz'[a] + ', dst1=' + tag:44s} {ms:7.2f}")
+    for tag, ms in sums.items():
+        print(f"{'Helmholtz solves x+y+z, dst1=' + tag:44s} {ms:7.2f}")
     for dtype in (np.float64, np.float32):
         tag = np.dtype(dtype).name
         shape = (n - 1, n, n)
