@@ -58,7 +58,8 @@ def bench(n: int, threads: int, steps: int, warmup: int = 5) -> dict:
         for k, v in d.items():
             parts.setdefault(k, []).append(v)
     fft = []
-    plans = list(solver.plans.values())
+    # the floor: FFTW's eight 3-D r2r plans of a step (dst1="fftw"), whatever the solver uses
+    plans = list(FluidSolver(grid, Re=0.01, threads=threads, dst1="fftw").plans.values())
     for _ in range(max(5, steps // 2)):
         t = time.perf_counter()
         for p in plans:
