@@ -154,6 +154,7 @@ def main(argv=None):
     ap.add_argument("--kappa", type=float, default=None, help="override area_constraint (0: off)")
     ap.add_argument("--dt-gain", type=float, default=None, help="override dt_gain")
     ap.add_argument("--filter-order", type=int, default=None, help="override filter_order")
+    ap.add_argument("--response-tol", type=float, default=None, help="override constraint_response_tol")
     ap.add_argument("--no-diagnostics", action="store_true", help="do not time diagnostics.measure")
     ap.add_argument("--clock", choices=("cpu", "wall"), default=None,
                     help="cpu: process CPU time (default with --threads 1: robust to other jobs on the "
@@ -168,7 +169,8 @@ def main(argv=None):
     numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     model, every = sweep_config(args.config)
     for key, value in (("time_stepping", args.scheme), ("area_constraint", args.kappa),
-                       ("dt_gain", args.dt_gain), ("filter_order", args.filter_order)):
+                       ("dt_gain", args.dt_gain), ("filter_order", args.filter_order),
+                      ("constraint_response_tol", args.response_tol)):
         if value is not None:
             model[key] = value
     params = Params.from_dict(model)
