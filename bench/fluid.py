@@ -28,13 +28,18 @@ from __future__ import annotations
 import argparse
 import os
 import time
+import types
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before pyfftw / numba load (see vesiflow.numerics._r2r)
 
 import numpy as np  # noqa: E402
 
 from vesiflow.grid import Grid  # noqa: E402
+from vesiflow.numerics import fluid as fluid_module  # noqa: E402
 from vesiflow.numerics.fluid import FluidSolver  # noqa: E402
+
+#: the floor's solver: FFTW's 3-D r2r plans (``dst1="fftw"``; older sources have only those)
+_FFTW_R2R = {"dst1": "fftw"} if hasattr(fluid_module, "DST1_METHODS") else {}
 
 
 def bench(n: int, threads: int, steps: int, warmup: int = 5) -> dict:
@@ -59,7 +64,7 @@ def bench(n: int, threads: int, steps: int, warmup: int = 5) -> dict:
             parts.setdefault(k, []).append(v)
     fft = []
     # the floor: FFTW's eight 3-D r2r plans of a step (dst1="fftw"), whatever the solver uses
-    plans = list(FluidSolver(grid, Re=0.01, threads=threads, dst1="fftw").plans.values())
+    plans = list(FluidSolver(grid, Re=0.01, threads=threads, **_FFTW_R2R).plans.values())
     for _ in range(max(5, steps // 2)):
         t = time.perf_counter()
         for p in plans:
@@ -78,7 +83,14 @@ def main(argv=None) -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128])
     ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--clock", choices=("cpu", "wall"), default=None,
+                    help="cpu: process CPU time (default with --threads 1); wall: perf_counter (default otherwise)")
     args = ap.parse_args(argv)
+    if args.clock == "cpu" or (args.clock is None and args.threads == 1):
+        # every timing here and the solver's breakdown (vesiflow.numerics.fluid._Timer) on the CPU clock
+        clock = types.SimpleNamespace(perf_counter=time.process_time)
+        globals()["time"] = clock
+        fluid_module.time = clock
     sizes = list(args.sizes)
     print(f"FluidSolver.step, walls, Re=0.01, threads={args.threads}, median of {args.steps} steps (ms)")
     print(f"{'N':>5} {'plan[s]':>8} {'step':>8} {'(min)':>8} {'rhs/conv':>9} {'helmholtz':>10} "
