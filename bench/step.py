@@ -170,7 +170,7 @@ def main(argv=None):
     model, every = sweep_config(args.config)
     for key, value in (("time_stepping", args.scheme), ("area_constraint", args.kappa),
                        ("dt_gain", args.dt_gain), ("filter_order", args.filter_order),
-                      ("constraint_response_tol", args.response_tol)):
+                       ("constraint_response_tol", args.response_tol)):
         if value is not None:
             model[key] = value
     params = Params.from_dict(model)
