@@ -174,12 +174,12 @@ def test_speed_is_taken_once_per_step():
 
 
 def test_dst1_rfft_steps_are_the_fftw_steps():
-    """The default sweep's step with the velocity's DST-I by a real DFT (the solver's default)
-    against FFTW's 3-D r2r plans (``dst1="fftw"``, the path before), 12 steps of 24³ from rest:
+    """The default sweep's step with the velocity's DST-I by a real DFT (the solver's default,
+    ``dst1="auto"``: u_x and u_y) against FFTW's 3-D r2r plans (``dst1="fftw"``, the path before), 12 steps of 24³ from rest:
     φ, u and the multiplier agree to round-off, and the response is solved on the same steps.
-    Observed (relative): φ 1e-15, u 1.4e-13, the multiplier 4e-12 (x = c⟨g, u⟩ is a sum over the
+    Observed (relative): φ 8e-16, u 2.4e-13, the multiplier 8e-12 (x = c⟨g, u⟩ is a sum over the
     band of terms of both signs, which loses about three digits); the bounds leave a margin of
-    ~25–100 and still catch any wrong transform (an O(1) error after one step)."""
+    ~12–100 and still catch any wrong transform (an O(1) error after one step)."""
     grid = Grid(24)
     params = Params(time_stepping="stabilised", area_constraint=1e6, dt_gain=1000.0)
     runs = []
@@ -193,7 +193,7 @@ def test_dst1_rfft_steps_are_the_fftw_steps():
             s = st.step(s, st.stable_dt(s))
         runs.append((st, s))
     (a, sa), (b, sb) = runs
-    assert a.fluid.dst1 == "rfft" and b.fluid.dst1 == "fftw"
+    assert a.fluid.dst1 == "auto" and b.fluid.dst1 == "fftw"
     assert np.abs(sa.phi - sb.phi).max() <= 1e-13 * np.abs(sb.phi).max()
     assert _max_rel(sa.u, sb.u) <= 1e-11
     assert abs(a._multiplier - b._multiplier) <= 1e-10 * abs(b._multiplier)

@@ -521,11 +521,14 @@ def test_plans_made_once(rng):
     g = Grid((12, 10, 8))
     count0 = _r2r.plan_count()
     s = F.FluidSolver(g, Re=0.01, threads=2)
-    # per component the tangential DST-II pair; one r2c of the DST-I per distinct view shape
-    # (three on this grid, one on a cube); the Poisson pair
-    assert _r2r.plan_count() - count0 == len(s.plans) == 6 + 3 + 2
-    assert len(F.FluidSolver(Grid(8), threads=1, planner_effort="FFTW_ESTIMATE").plans) == 6 + 1 + 2
-    assert len(F.FluidSolver(g, threads=1, dst1="fftw", planner_effort="FFTW_ESTIMATE").plans) == 8
+    # dst1="auto": u_x and u_y the tangential DST-II pair and one r2c of the DST-I per distinct
+    # view shape (two on this grid, one on a cube), u_z its 3-D r2r pair; the Poisson pair
+    assert _r2r.plan_count() - count0 == len(s.plans) == 4 + 2 + 2 + 2
+    assert s._rfft_axes == (True, True, False)
+    kw = dict(threads=1, planner_effort="FFTW_ESTIMATE")
+    assert len(F.FluidSolver(Grid(8), **kw).plans) == 4 + 1 + 2 + 2
+    assert len(F.FluidSolver(g, dst1="rfft", **kw).plans) == 6 + 3 + 2
+    assert len(F.FluidSolver(g, dst1="fftw", **kw).plans) == 8
     count0 = _r2r.plan_count()
     plans = dict(s.plans)
     count1 = _r2r.plan_count()
@@ -542,16 +545,18 @@ def test_plans_made_once(rng):
     assert len(ps.plans) == 4 and _r2r.plan_count() == count1 + 4
 
 
+@pytest.mark.parametrize("method", ["rfft", "auto"])
 @pytest.mark.parametrize("shape", [(12, 10, 14), (9, 16, 11)])
-def test_dst1_rfft_is_the_fftw_path(shape, rng):
-    """The DST-I by a real DFT of n points (``dst1="rfft"``, the default) gives the velocity and
-    pressure of FFTW's 3-D r2r plans (``dst1="fftw"``, the path before) to round-off, through
-    stabilised steps at changing dt, one Helmholtz solve and a projection. Observed ≤ 5e-15
-    relative (the transforms differ in their roundings only); 1e-12 is the issue's bound."""
+def test_dst1_rfft_is_the_fftw_path(shape, method, rng):
+    """The DST-I by a real DFT of n points (``dst1="rfft"`` for every component, ``"auto"``, the
+    default, for u_x and u_y) gives the velocity and pressure of FFTW's 3-D r2r plans
+    (``dst1="fftw"``, the path before) to round-off, through stabilised steps at changing dt and
+    Helmholtz solves of each component. Observed ≤ 5e-15 relative (the transforms differ in
+    their roundings only); 1e-12 is the issue's bound."""
     g = Grid(shape, upper=(1.0, 0.8, 1.1))
     kw = dict(Re=0.05, threads=1, stabiliser=(2e-6, 3e-4), stabiliser_cut=(0.02, 0.3),
               planner_effort="FFTW_ESTIMATE")
-    new, old = F.FluidSolver(g, **kw), F.FluidSolver(g, dst1="fftw", **kw)
+    new, old = F.FluidSolver(g, dst1=method, **kw), F.FluidSolver(g, dst1="fftw", **kw)
     u = old.project(random_velocity(g, rng))
     f = rng.standard_normal((3,) + g.shape)
     for dt in (1e-4, 1e-4, 3e-4, 1e-4):

@@ -138,8 +138,10 @@ BOUNDARIES = ("wall", "periodic")
 
 #: how a walled solver takes the DST-I of each velocity component along its own axis:
 #: ``"rfft"`` through a real DFT of ``n`` points (:mod:`vesiflow.numerics._dst1`), ``"fftw"``
-#: by FFTW's ``RODFT00`` inside the 3-D r2r plan
-DST1_METHODS = ("rfft", "fftw")
+#: by FFTW's ``RODFT00`` inside the 3-D r2r plan, ``"auto"`` the first for u_x and u_y and the
+#: second for u_z (whose own axis is the arrays' innermost: FFTW's ``RODFT00`` is cheapest
+#: there, and the real-DFT kernels' view of it is strided)
+DST1_METHODS = ("auto", "rfft", "fftw")
 
 
 # =============================================================================
@@ -726,13 +728,16 @@ class FluidSolver:
         the user cache directory (what :func:`vesiflow.runs.simulate.simulate` passes by
         default); ``False`` → memory only; a path → that file. Within a process FFTW always
         reuses its wisdom.
-    dst1 : {"rfft", "fftw"}
+    dst1 : {"auto", "rfft", "fftw"}
         With walls, how the DST-I of each velocity component along its own axis is taken:
-        ``"rfft"`` (default) by a real DFT of ``n`` points with O(n) pre- and post-processing
+        ``"rfft"`` by a real DFT of ``n`` points with O(n) pre- and post-processing
         (:mod:`vesiflow.numerics._dst1`; FFTW's ``r2c`` has SIMD codelets, its ``RODFT00`` has
         none and works on the ``2 n``-point odd extension), the DST-II pair over the tangential
         axes by FFTW; ``"fftw"``: one FFTW 3-D r2r plan per component and direction (the path
-        before; the same velocity to round-off, ``tests/numerics/test_fluid.py``).
+        before); ``"auto"`` (default): ``"rfft"`` for u_x and u_y, ``"fftw"`` for u_z, whose own
+        axis is the innermost (there FFTW's ``RODFT00`` is at its cheapest and the kernels'
+        view is strided: no gain at 64³, slower at 96³ and 128³, docs/validation.md). The same
+        velocity to round-off whichever (``tests/numerics/test_fluid.py``).
 
     Attributes
     ----------
@@ -748,7 +753,7 @@ class FluidSolver:
     def __init__(self, grid: Grid, Re: float = 0.01, boundary: str = "wall", threads: int | None = None,
                  *, rotational: bool = True, convection: bool = True, stabiliser=(0.0, 0.0),
                  stabiliser_cut=(0.0, 0.0),
-                 planner_effort: str = "FFTW_MEASURE", wisdom_file=None, dst1: str = "rfft"):
+                 planner_effort: str = "FFTW_MEASURE", wisdom_file=None, dst1: str = "auto"):
         self.grid = _check_grid(grid)
         self.stabiliser = stabiliser
         self.stabiliser_cut = stabiliser_cut
@@ -769,6 +774,8 @@ class FluidSolver:
         if dst1 not in DST1_METHODS:
             raise ValueError(f"dst1 must be one of {DST1_METHODS}, got {dst1!r}")
         self.dst1 = dst1
+        #: per component: its DST-I by a real DFT of n points (True) or by FFTW's 3-D r2r plan
+        self._rfft_axes = tuple(dst1 == "rfft" or (dst1 == "auto" and a < 2) for a in range(3))
         self.rotational = bool(rotational)
         self.convection = bool(convection)
         self.shape = tuple(grid.shape)
@@ -842,7 +849,7 @@ class FluidSolver:
         for a, shape in enumerate(self.face_shapes):
             buf = pyfftw.empty_aligned(shape, dtype=np.float64)
             view = buf[_sl(a, _INNER)]
-            if self.dst1 == "fftw":
+            if not self._rfft_axes[a]:
                 fwd = ["FFTW_RODFT00" if b == a else "FFTW_RODFT10" for b in range(3)]
                 inv = ["FFTW_RODFT00" if b == a else "FFTW_RODFT01" for b in range(3)]
                 self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, (0, 1, 2), fwd)
@@ -867,11 +874,11 @@ class FluidSolver:
             self._eig.append(tuple(
                 _r2r.eig_dst1(n[b], h[b]) if b == a else _r2r.eig_dst2(n[b], h[b]) for b in range(3)))
         self._offsets = tuple(tuple(int(b == a) for b in range(3)) for a in range(3))
-        if self.dst1 == "rfft":
-            #: per component: the buffer's DST-I view, the r2c buffers and plan, the weights
-            self._dst1_work = tuple(
-                (_dst1.transform_view(self._buf[a], a), *self._rfft[_dst1.work_shapes(self.face_shapes[a], a)[0]],
-                 _dst1.weights(n[a])) for a in range(3))
+        #: per component on the real-DFT path: the buffer's DST-I view, the r2c buffers and plan,
+        #: the weights (None for a component on FFTW's 3-D plan)
+        self._dst1_work = tuple(
+            (_dst1.transform_view(self._buf[a], a), *self._rfft[_dst1.work_shapes(self.face_shapes[a], a)[0]],
+             _dst1.weights(n[a])) if self._rfft_axes[a] else None for a in range(3))
         self._pbuf = pyfftw.empty_aligned(self.shape, dtype=np.float64)
         self._plan("poisson_fwd", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT10"] * 3)
         self._plan("poisson_inv", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT01"] * 3)
@@ -969,7 +976,7 @@ class FluidSolver:
     def _helmholtz_component(self, a, alpha, c5=0.0, c3=0.0, k3=0.0, k1=0.0):
         """Velocity buffer ``a`` ← the Helmholtz solve of itself (walls; interior faces)."""
         fwd, inv = self.plans[f"helmholtz_fwd_{'xyz'[a]}"], self.plans[f"helmholtz_inv_{'xyz'[a]}"]
-        if self.dst1 == "fftw":
+        if not self._rfft_axes[a]:
             fwd.execute()
             self._scale(a, self._buf[a], self._eig[a], self._offsets[a], alpha, c5, c3, k3, k1)
             inv.execute()
