@@ -4,8 +4,9 @@ considered for issue 19 (one thread, process CPU time, median of ``--reps`` exec
 Rows: FFTW's eight 3-D r2r plans of a step (``FluidSolver(dst1="fftw").plans``: per velocity
 component a DST-I along its own axis and DST-II along the two others, forward and inverse; the
 DCT-II Poisson pair: the floor of ``bench/step.py``); one Helmholtz solve per component
-(forward transform, multiplier, inverse) by those plans and by the solver's default path (the
-DST-I by a real DFT of n points, ``dst1="rfft"``);
+(forward transform, multiplier, inverse) by those plans and by the DST-I by a real DFT of n points
+(``dst1="rfft"``), and the sum of the three for the solver's default ``dst1="auto"`` (x and y by
+the real DFT, z by FFTW's plan);
 the same velocity transform split into a 2-D DST-II over the tangential axes and a 1-D DST-I
 along the normal one (where the time goes); every kind again in float32 (what lead 3, float32
 transforms, would save); and the real DFT of the same size (what FFTW's r2c kinds cost, for
@@ -78,7 +79,7 @@ def main(argv=None):
     print(f"{'r2r: the 8 transforms of a step (the floor)':44s} {total:7.2f}")
     # one Helmholtz solve of each component (forward, multiplier, inverse): FFTW's 3-D r2r plans
     # against the DST-I by a real DFT of n points (the solver's default), alternated
-    fast = fluid.FluidSolver(Grid(n), threads=1)
+    fast = fluid.FluidSolver(Grid(n), threads=1, dst1="rfft")
     for s in (solver, fast):
         for buf in s._buf:
             buf[...] = 0.0
@@ -97,6 +98,8 @@ def main(argv=None):
         for tag, ms in times.items():
             sums[tag] += ms
             print(f"{'Helmholtz solve ' + 'xyz'[a] + ', dst1=' + tag:44s} {ms:7.2f}")
+        if a == 2:   # the solver's default, dst1="auto": x and y by the real DFT, z by FFTW's plan
+            sums["auto"] = sums["rfft"] - times["rfft"] + times["fftw"]
     for tag, ms in sums.items():
         print(f"{'Helmholtz solves x+y+z, dst1=' + tag:44s} {ms:7.2f}")
     for dtype in (np.float64, np.float32):
