@@ -521,15 +521,19 @@ def test_plans_made_once(rng):
     g = Grid((12, 10, 8))
     count0 = _r2r.plan_count()
     s = F.FluidSolver(g, Re=0.01, threads=2)
-    # dst1="auto": u_x and u_y the tangential DST-II pair and one r2c of the DST-I per distinct
-    # view shape (two on this grid, one on a cube), u_z its 3-D r2r pair; the Poisson pair
-    assert _r2r.plan_count() - count0 == len(s.plans) == 4 + 2 + 2 + 2
-    assert s._rfft_axes == (True, True, False)
+    # dst1="auto" on axes below DST1_MIN_CELLS: FFTW's 3-D r2r pair per component, the Poisson pair
+    assert _r2r.plan_count() - count0 == len(s.plans) == 8 and s._rfft_axes == (False, False, False)
     kw = dict(threads=1, planner_effort="FFTW_ESTIMATE")
-    assert len(F.FluidSolver(Grid(8), **kw).plans) == 4 + 1 + 2 + 2
+    # u_x and u_y by the real DFT: the tangential DST-II pair and one r2c per distinct view
+    # shape (two here, one on a cube; three with u_z), u_z its 3-D r2r pair
+    big = F.FluidSolver(Grid((24, 26, 16)), **kw)
+    assert len(big.plans) == 4 + 2 + 2 + 2 and big._rfft_axes == (True, True, False)
+    assert len(F.FluidSolver(Grid(24), **kw).plans) == 4 + 1 + 2 + 2
     assert len(F.FluidSolver(g, dst1="rfft", **kw).plans) == 6 + 3 + 2
     assert len(F.FluidSolver(g, dst1="fftw", **kw).plans) == 8
     count0 = _r2r.plan_count()
+    s = F.FluidSolver(g, Re=0.01, threads=2, dst1="rfft")
+    assert _r2r.plan_count() - count0 == len(s.plans) == 11
     plans = dict(s.plans)
     count1 = _r2r.plan_count()
     u = s.zeros_velocity()
@@ -546,11 +550,12 @@ def test_plans_made_once(rng):
 
 
 @pytest.mark.parametrize("method", ["rfft", "auto"])
-@pytest.mark.parametrize("shape", [(12, 10, 14), (9, 16, 11)])
+@pytest.mark.parametrize("shape", [(12, 10, 14), (24, 9, 11), (9, 25, 11)])
 def test_dst1_rfft_is_the_fftw_path(shape, method, rng):
     """The DST-I by a real DFT of n points (``dst1="rfft"`` for every component, ``"auto"``, the
-    default, for u_x and u_y) gives the velocity and pressure of FFTW's 3-D r2r plans
-    (``dst1="fftw"``, the path before) to round-off, through stabilised steps at changing dt and
+    default, for u_x and u_y along axes of ≥ 24 cells: u_x on 24×9×11, u_y on 9×25×11) gives
+    the velocity and pressure of FFTW's 3-D r2r plans (``dst1="fftw"``, the path before) to
+    round-off, through stabilised steps at changing dt and
     Helmholtz solves of each component. Observed ≤ 5e-15 relative (the transforms differ in
     their roundings only); 1e-12 is the issue's bound."""
     g = Grid(shape, upper=(1.0, 0.8, 1.1))

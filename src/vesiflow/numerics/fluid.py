@@ -138,10 +138,14 @@ BOUNDARIES = ("wall", "periodic")
 
 #: how a walled solver takes the DST-I of each velocity component along its own axis:
 #: ``"rfft"`` through a real DFT of ``n`` points (:mod:`vesiflow.numerics._dst1`), ``"fftw"``
-#: by FFTW's ``RODFT00`` inside the 3-D r2r plan, ``"auto"`` the first for u_x and u_y and the
-#: second for u_z (whose own axis is the arrays' innermost: FFTW's ``RODFT00`` is cheapest
-#: there, and the real-DFT kernels' view of it is strided)
+#: by FFTW's ``RODFT00`` inside the 3-D r2r plan, ``"auto"`` the first for u_x and u_y along
+#: an axis of at least :data:`DST1_MIN_CELLS` cells and the second otherwise and for u_z (whose
+#: own axis is the arrays' innermost: FFTW's ``RODFT00`` is cheapest there, and the real-DFT
+#: kernels' view of it is strided)
 DST1_METHODS = ("auto", "rfft", "fftw")
+#: below this many cells the five calls of the real-DFT path cost more than they save (16³:
+#: 0.45 against 0.42 ms for the three solves; 24³: 1.55 against 1.76; bench/transforms.py)
+DST1_MIN_CELLS = 24
 
 
 # =============================================================================
@@ -734,10 +738,11 @@ class FluidSolver:
         (:mod:`vesiflow.numerics._dst1`; FFTW's ``r2c`` has SIMD codelets, its ``RODFT00`` has
         none and works on the ``2 n``-point odd extension), the DST-II pair over the tangential
         axes by FFTW; ``"fftw"``: one FFTW 3-D r2r plan per component and direction (the path
-        before); ``"auto"`` (default): ``"rfft"`` for u_x and u_y, ``"fftw"`` for u_z, whose own
-        axis is the innermost (there FFTW's ``RODFT00`` is at its cheapest and the kernels'
-        view is strided: no gain at 64³, slower at 96³ and 128³, docs/validation.md). The same
-        velocity to round-off whichever (``tests/numerics/test_fluid.py``).
+        before); ``"auto"`` (default): ``"rfft"`` for u_x and u_y along axes of at least
+        :data:`DST1_MIN_CELLS` cells, ``"fftw"`` for u_z, whose own axis is the innermost (there
+        FFTW's ``RODFT00`` is at its cheapest and the kernels' view is strided: slower at 64³
+        to 128³, docs/validation.md), and for short axes. The same velocity to round-off
+        whichever (``tests/numerics/test_fluid.py``).
 
     Attributes
     ----------
@@ -775,7 +780,8 @@ class FluidSolver:
             raise ValueError(f"dst1 must be one of {DST1_METHODS}, got {dst1!r}")
         self.dst1 = dst1
         #: per component: its DST-I by a real DFT of n points (True) or by FFTW's 3-D r2r plan
-        self._rfft_axes = tuple(dst1 == "rfft" or (dst1 == "auto" and a < 2) for a in range(3))
+        self._rfft_axes = tuple(dst1 == "rfft" or (dst1 == "auto" and a < 2 and grid.shape[a] >= DST1_MIN_CELLS)
+                                for a in range(3))
         self.rotational = bool(rotational)
         self.convection = bool(convection)
         self.shape = tuple(grid.shape)
