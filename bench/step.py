@@ -109,7 +109,8 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
     for k in range(steps):
         timings.clear()
         t0 = clock()
-        dt = st.stable_dt(s)
+        # as simulate takes it: with the max |u| of the step that made s (older sources: from s)
+        dt = st.stable_dt(s, speed=st.last_speed) if hasattr(st, "last_speed") else st.stable_dt(s)
         s = st.step(s, dt)
         total.append(1e3 * (clock() - t0))
         for key in parts:

@@ -158,19 +158,18 @@ def test_constraint_response_tol_is_validated():
 
 
 def test_speed_is_taken_once_per_step():
-    """max |u| of a step is the rank-one update's (no second pass over the faces): the CFL check,
-    the run's blow-up check and the next stable_dt read the cached value, which equals NumPy's
-    max of the new velocity exactly; another velocity tuple is measured afresh."""
+    """max |u| of a step is the rank-one update's (no second pass over the faces): the CFL check
+    and :attr:`Stepper.last_speed` (what the run's blow-up check and the next stable_dt take)
+    equal NumPy's max of the new velocity exactly, and stable_dt with it is stable_dt without."""
     grid = Grid(16)
     params = Params(time_stepping="stabilised", area_constraint=1e6, dt_gain=1000.0)
     st = stepping.Stepper(grid, params, threads=1)
     s = st.initial_state(_prolate(16))
     for _ in range(3):
         s = st.step(s, st.stable_dt(s))
-        assert st._speed[0] is s.u
-        assert st.speed(s) == max(float(np.abs(c).max()) for c in s.u) > 0.0
-    other = tuple(2.0 * c for c in s.u)
-    assert st.speed(other) == max(float(np.abs(c).max()) for c in other) == 2.0 * st.speed(s)
+        exact = max(float(np.abs(c).max()) for c in s.u)
+        assert st.last_speed == exact > 0.0
+        assert st.stable_dt(s, speed=st.last_speed) == st.stable_dt(s)
 
 
 def test_dst1_rfft_steps_are_the_fftw_steps():

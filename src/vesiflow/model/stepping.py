@@ -568,7 +568,11 @@ class Stepper:
         #: the last multiplier x of the implicit constraint (the guess of the next step)
         self._multiplier = 0.0
         self._cache: tuple | None = None
-        #: ``(u, max |u|)`` of the last velocity whose maximum was taken (:meth:`speed`)
+        #: max |u| of the velocity the last :meth:`step` returned (NaN if it holds a NaN), taken
+        #: by the constraint's rank-one update or the CFL check (no extra pass): what the run's
+        #: blow-up check and the next :meth:`stable_dt` (``speed=``) need
+        self.last_speed: float | None = None
+        #: ``(u, max |u|)`` of the fluid step in progress (set by :meth:`_fluid_step`)
         self._speed: tuple | None = None
         #: the low-pass filter of φ and r0 after each transport step (None: filter_order 0)
         self.lowpass = (filtering.LowPass(grid.shape, params.filter_order, periodic=self.periodic)
@@ -600,13 +604,9 @@ class Stepper:
         self._cache = (state.phi, state.r0, geo)
         return geo
 
-    def speed(self, state_or_u) -> float:
-        """``max |u|`` over the three face arrays of a State's velocity (or of a velocity tuple),
-        NaN if any entry is NaN. Taken once per step: the step's rank-one correction computes it
-        (:func:`~vesiflow.numerics.fluid.subtract_scaled`) and the CFL check, the run's blow-up
-        check and the next :meth:`stable_dt` reuse it for the same tuple of arrays (a State's
-        velocity is never modified in place)."""
-        u = state_or_u.u if isinstance(state_or_u, State) else state_or_u
+    def _speed_of(self, u) -> float:
+        """max |u| of the fluid step's velocity ``u``: the rank-one update's when it made ``u``
+        (:meth:`_fluid_step`), else one pass (NaN if any entry is NaN)."""
         hit = self._speed
         if hit is not None and hit[0] is u:
             return hit[1]
@@ -614,9 +614,12 @@ class Stepper:
         self._speed = (u, speed)
         return speed
 
-    def stable_dt(self, state: State) -> float:
-        """``dt_safety · min`` of the limits (:func:`time_step_limits`) at the current velocity."""
-        speed = self.speed(state)
+    def stable_dt(self, state: State, speed: float | None = None) -> float:
+        """``dt_safety · min`` of the limits (:func:`time_step_limits`) at the current velocity;
+        ``speed``: its max |u| if known (:attr:`last_speed` right after the step that made it),
+        else taken from ``state.u``."""
+        if speed is None:
+            speed = float(max(np.abs(c).max() for c in state.u))
         lim = time_step_limits(self.grid, self.params, speed, area=self.reference_area)
         return self.params.dt_safety * min(lim.values())
 
@@ -735,7 +738,7 @@ class Stepper:
         only, so a retry costs one fluid step. Returns the accepted ``(dt, u, p, v)``."""
         h = self.grid.dx
         for _ in range(MAX_REJECTIONS):
-            speed = self.speed(u)
+            speed = self._speed_of(u)
             if not math.isfinite(speed) or dt * speed <= self.params.cfl * h * (1 + 1e-12):
                 break
             dt = self.params.dt_safety * self.params.cfl * h / speed
@@ -786,6 +789,8 @@ class Stepper:
         if adaptive:
             dt, u, p, v = self._cfl_rejection(state, geo, force, dt, u, p, v)
         self.last_dt = dt
+        self.last_speed = self._speed_of(u)
+        self._speed = None
         t0 = self._lap("fluid", t0)
         phi, r0 = self._transport(state, geo, v, dt)
         t0 = self._lap("transport", t0)

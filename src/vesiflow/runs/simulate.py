@@ -422,6 +422,7 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
 def _loop(stepper, state, params, watchers, diag, flag, saver):
     """Step until a stopping rule fires; returns ``(state, reason)``."""
     reason = "t_end"
+    speed = None   # max |state.u| when known (after each step: the step's own, Stepper.last_speed)
     while True:
         if flag.received is not None:
             name = signal.Signals(flag.received).name
@@ -435,7 +436,7 @@ def _loop(stepper, state, params, watchers, diag, flag, saver):
         if params.max_steps is not None and state.step >= params.max_steps:
             reason = "max_steps"
             break
-        dt = params.dt if params.dt is not None else stepper.stable_dt(state)
+        dt = params.dt if params.dt is not None else stepper.stable_dt(state, speed=speed)
         dt = min(dt, params.t_end - state.t)
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise"):
@@ -448,7 +449,7 @@ def _loop(stepper, state, params, watchers, diag, flag, saver):
                                   f"{max(float(np.abs(c).max()) for c in state.u):.3g}, dt = {dt:.3g}") from err
         dt = new.t - state.t
         state = new
-        speed = stepper.speed(state)   # max |u|, taken once per step (the CFL check's)
+        speed = stepper.last_speed   # max |state.u|, taken once per step (the step's own)
         if not math.isfinite(speed) or speed > BLOWUP_VELOCITY:
             raise SimulationError(f"blow-up at step {state.step}, t = {state.t:.6g}: max |u| = {speed:.3g} "
                                   f"(bound {BLOWUP_VELOCITY:g}); dt = {dt:.3g}")
