@@ -521,7 +521,19 @@ def test_plans_made_once(rng):
     g = Grid((12, 10, 8))
     count0 = _r2r.plan_count()
     s = F.FluidSolver(g, Re=0.01, threads=2)
-    assert _r2r.plan_count() - count0 == len(s.plans) == 8
+    # dst1="auto" on axes below DST1_MIN_CELLS: FFTW's 3-D r2r pair per component, the Poisson pair
+    assert _r2r.plan_count() - count0 == len(s.plans) == 8 and s._rfft_axes == (False, False, False)
+    kw = dict(threads=1, planner_effort="FFTW_ESTIMATE")
+    # u_x and u_y by the real DFT: the tangential DST-II pair and one r2c per distinct view
+    # shape (two here, one on a cube; three with u_z), u_z its 3-D r2r pair
+    big = F.FluidSolver(Grid((24, 26, 16)), **kw)
+    assert len(big.plans) == 4 + 2 + 2 + 2 and big._rfft_axes == (True, True, False)
+    assert len(F.FluidSolver(Grid(24), **kw).plans) == 4 + 1 + 2 + 2
+    assert len(F.FluidSolver(g, dst1="rfft", **kw).plans) == 6 + 3 + 2
+    assert len(F.FluidSolver(g, dst1="fftw", **kw).plans) == 8
+    count0 = _r2r.plan_count()
+    s = F.FluidSolver(g, Re=0.01, threads=2, dst1="rfft")
+    assert _r2r.plan_count() - count0 == len(s.plans) == 11
     plans = dict(s.plans)
     count1 = _r2r.plan_count()
     u = s.zeros_velocity()
@@ -535,6 +547,36 @@ def test_plans_made_once(rng):
     assert all(s.plans[k] is v for k, v in plans.items()) and s.plans.keys() == plans.keys()
     ps = F.FluidSolver(g, Re=0.01, boundary="periodic", threads=1)
     assert len(ps.plans) == 4 and _r2r.plan_count() == count1 + 4
+
+
+@pytest.mark.parametrize("method", ["rfft", "auto"])
+@pytest.mark.parametrize("shape", [(12, 10, 14), (24, 9, 11), (9, 25, 11)])
+def test_dst1_rfft_is_the_fftw_path(shape, method, rng):
+    """The DST-I by a real DFT of n points (``dst1="rfft"`` for every component, ``"auto"``, the
+    default, for u_x and u_y along axes of ≥ 24 cells: u_x on 24×9×11, u_y on 9×25×11) gives
+    the velocity and pressure of FFTW's 3-D r2r plans (``dst1="fftw"``, the path before) to
+    round-off, through stabilised steps at changing dt and
+    Helmholtz solves of each component. Observed ≤ 5e-15 relative (the transforms differ in
+    their roundings only); 1e-12 is the issue's bound."""
+    g = Grid(shape, upper=(1.0, 0.8, 1.1))
+    kw = dict(Re=0.05, threads=1, stabiliser=(2e-6, 3e-4), stabiliser_cut=(0.02, 0.3),
+              planner_effort="FFTW_ESTIMATE")
+    new, old = F.FluidSolver(g, dst1=method, **kw), F.FluidSolver(g, dst1="fftw", **kw)
+    u = old.project(random_velocity(g, rng))
+    f = rng.standard_normal((3,) + g.shape)
+    for dt in (1e-4, 1e-4, 3e-4, 1e-4):
+        a, pa = new.step(u, f, dt)
+        b, pb = old.step(u, f, dt)
+        scale = max_faces(b)
+        assert diff_faces(a, b) <= 1e-12 * scale
+        assert np.abs(pa - pb).max() <= 1e-12 * np.abs(pb).max()
+        u = b
+    for comp in range(3):
+        rhs = rng.standard_normal(g.shape[:comp] + (g.shape[comp] + 1,) + g.shape[comp + 1:])
+        x, y = new.solve_helmholtz(rhs, 40.0, comp, c5=1e-5), old.solve_helmholtz(rhs, 40.0, comp, c5=1e-5)
+        assert np.abs(x - y).max() <= 1e-12 * np.abs(y).max()
+    with pytest.raises(ValueError, match="dst1"):
+        F.FluidSolver(g, dst1="r2r")
 
 
 def test_wisdom_file(tmp_path, monkeypatch):
@@ -747,3 +789,21 @@ def test_velocity_summary(boundary, rng):
     assert abs(div - ref) < 1e-13 * ref
     with pytest.raises(ValueError, match="u"):
         F.velocity_summary(u[:2], g)
+
+
+def test_subtract_scaled(rng):
+    """The constraint's rank-one update in one pass: u −= y w bit for bit as NumPy's, and the
+    returned max |u| is NumPy's of the result exactly (a maximum has no round-off); NaN
+    anywhere gives NaN (the run's blow-up check relies on it); bad arrays are refused."""
+    g = Grid((12, 10, 14))
+    u = random_velocity(g, rng)
+    w = random_velocity(g, rng)
+    ref = tuple(a - 0.37 * b for a, b in zip(u, w))
+    got = tuple(a.copy() for a in u)
+    top = F.subtract_scaled(got, w, 0.37)
+    assert all(np.array_equal(a, b) for a, b in zip(got, ref))
+    assert top == max(np.abs(c).max() for c in ref)
+    got[1][3, 4, 5] = np.nan
+    assert math.isnan(F.subtract_scaled(got, w, 0.0))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        F.subtract_scaled((u[0][:, ::2],), (w[0][:, ::2],), 1.0)

@@ -51,7 +51,8 @@ FFT diagonalisation (exact to round-off)
 ``L`` is diagonalised by the DCT-II (FFTW ``REDFT10``, inverse ``REDFT01``) along every
 axis; the Helmholtz operator ``α − Δ_h`` of component ``a`` by the DST-I (``RODFT00``,
 ``n − 1`` interior faces) along axis ``a`` and the DST-II (``RODFT10``, inverse ``RODFT01``)
-along the two others. The eigenvalues used are those of the discrete operators (see
+along the two others (the DST-I by a real DFT of ``n`` points by default, see the ``dst1``
+option of :class:`FluidSolver`). The eigenvalues used are those of the discrete operators (see
 :mod:`vesiflow.numerics._r2r`). With ``boundary="periodic"`` every operator is diagonalised by the
 real DFT (``rfftn``).
 
@@ -115,7 +116,7 @@ from numba import njit, prange  # noqa: E402
 
 from vesiflow._checks import nonnegative_finite, positive_finite  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
-from vesiflow.numerics import _r2r  # noqa: E402
+from vesiflow.numerics import _dst1, _r2r  # noqa: E402
 
 __all__ = [
     "BOUNDARIES",
@@ -130,9 +131,21 @@ __all__ = [
     "vector_laplacian",
     "convection",
     "velocity_summary",
+    "subtract_scaled",
 ]
 
 BOUNDARIES = ("wall", "periodic")
+
+#: how a walled solver takes the DST-I of each velocity component along its own axis:
+#: ``"rfft"`` through a real DFT of ``n`` points (:mod:`vesiflow.numerics._dst1`), ``"fftw"``
+#: by FFTW's ``RODFT00`` inside the 3-D r2r plan, ``"auto"`` the first for u_x and u_y along
+#: an axis of at least :data:`DST1_MIN_CELLS` cells and the second otherwise and for u_z (whose
+#: own axis is the arrays' innermost: FFTW's ``RODFT00`` is cheapest there, and the real-DFT
+#: kernels' view of it is strided)
+DST1_METHODS = ("auto", "rfft", "fftw")
+#: below this many cells the five calls of the real-DFT path cost more than they save (16³:
+#: 0.45 against 0.42 ms for the three solves; 24³: 1.55 against 1.76; bench/transforms.py)
+DST1_MIN_CELLS = 24
 
 
 # =============================================================================
@@ -542,6 +555,14 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
                 bz[i, j, k] = alpha * uz[i, j, k] + f - (p[i, j, k] - p[i, j, k - 1]) * ihz - re_conv * n
 
 
+@njit(cache=True, inline="always")
+def _cell_div(wx, wy, wz, ihx, ihy, ihz, i, j, k):
+    """The MAC divergence ``Σ_a (w_a[i+1] − w_a[i]) / h_a`` of cell ``(i, j, k)`` (walls: face arrays)."""
+    return ((wx[i + 1, j, k] - wx[i, j, k]) * ihx
+            + (wy[i, j + 1, k] - wy[i, j, k]) * ihy
+            + (wz[i, j, k + 1] - wz[i, j, k]) * ihz)
+
+
 @njit(parallel=True, cache=True)
 def _div_wall(wx, wy, wz, ihx, ihy, ihz, rot, p, d, p_new):
     """``d = D w`` (w with zero wall faces) and ``p_new = p − rot · d``."""
@@ -549,9 +570,7 @@ def _div_wall(wx, wy, wz, ihx, ihy, ihz, rot, p, d, p_new):
     for i in prange(nx):
         for j in range(ny):
             for k in range(nz):
-                v = ((wx[i + 1, j, k] - wx[i, j, k]) * ihx
-                     + (wy[i, j + 1, k] - wy[i, j, k]) * ihy
-                     + (wz[i, j, k + 1] - wz[i, j, k]) * ihz)
+                v = _cell_div(wx, wy, wz, ihx, ihy, ihz, i, j, k)
                 d[i, j, k] = v
                 p_new[i, j, k] = p[i, j, k] - rot * v
 
@@ -599,10 +618,39 @@ def _velocity_summary_wall(ux, uy, uz, ihx, ihy, ihz):
     for i in range(nx):
         for j in range(ny):
             for k in range(nz):
-                d = ((ux[i + 1, j, k] - ux[i, j, k]) * ihx + (uy[i, j + 1, k] - uy[i, j, k]) * ihy
-                     + (uz[i, j, k + 1] - uz[i, j, k]) * ihz)
-                div = max(div, abs(d))
+                div = max(div, abs(_cell_div(ux, uy, uz, ihx, ihy, ihz, i, j, k)))
     return sq, top, div
+
+
+@njit(cache=True)
+def _subtract_scaled(a, b, y):
+    """``a −= y b`` in place over two flat arrays; returns ``max |a|`` after (NaN if any entry
+    is NaN, as NumPy's ``max``)."""
+    top = 0.0
+    bad = False
+    for m in range(a.size):
+        v = a[m] - y * b[m]
+        a[m] = v
+        x = abs(v)
+        top = max(top, x)
+        bad |= x != x
+    return np.nan if bad else top
+
+
+def subtract_scaled(u, w, y: float) -> float:
+    """``u_a −= y w_a`` in place for every array of the sequence ``u`` (the three faces of a
+    velocity, or one pressure) with ``w`` of the same shapes, in one pass each without a
+    temporary; returns ``max |u|`` after the update (NaN if any entry is NaN). The rank-one
+    correction of the implicit area constraint (:mod:`vesiflow.model.stepping`); equal bit for
+    bit to NumPy's ``u_a -= y * w_a``."""
+    top = 0.0
+    for ua, wa in zip(u, w):
+        if ua.shape != wa.shape or not ua.flags.c_contiguous or ua.dtype != np.float64:
+            raise ValueError(f"subtract_scaled needs C-contiguous float64 arrays of equal shapes, got "
+                             f"{ua.shape} {ua.dtype} and {wa.shape}")
+        m = _subtract_scaled(ua.reshape(-1), np.ascontiguousarray(wa, dtype=np.float64).reshape(-1), float(y))
+        top = top if top != top else (m if m != m else max(top, m))   # NaN sticks
+    return float(top)
 
 
 def velocity_summary(u, grid: Grid, boundary: str | None = None) -> tuple[float, float, float]:
@@ -684,6 +732,17 @@ class FluidSolver:
         the user cache directory (what :func:`vesiflow.runs.simulate.simulate` passes by
         default); ``False`` → memory only; a path → that file. Within a process FFTW always
         reuses its wisdom.
+    dst1 : {"auto", "rfft", "fftw"}
+        With walls, how the DST-I of each velocity component along its own axis is taken:
+        ``"rfft"`` by a real DFT of ``n`` points with O(n) pre- and post-processing
+        (:mod:`vesiflow.numerics._dst1`; FFTW's ``r2c`` has SIMD codelets, its ``RODFT00`` has
+        none and works on the ``2 n``-point odd extension), the DST-II pair over the tangential
+        axes by FFTW; ``"fftw"``: one FFTW 3-D r2r plan per component and direction (the path
+        before); ``"auto"`` (default): ``"rfft"`` for u_x and u_y along axes of at least
+        :data:`DST1_MIN_CELLS` cells, ``"fftw"`` for u_z, whose own axis is the innermost (there
+        FFTW's ``RODFT00`` is at its cheapest and the kernels' view is strided: slower at 64³
+        to 128³, docs/validation.md), and for short axes. The same velocity to round-off
+        whichever (``tests/numerics/test_fluid.py``).
 
     Attributes
     ----------
@@ -699,7 +758,7 @@ class FluidSolver:
     def __init__(self, grid: Grid, Re: float = 0.01, boundary: str = "wall", threads: int | None = None,
                  *, rotational: bool = True, convection: bool = True, stabiliser=(0.0, 0.0),
                  stabiliser_cut=(0.0, 0.0),
-                 planner_effort: str = "FFTW_MEASURE", wisdom_file=None):
+                 planner_effort: str = "FFTW_MEASURE", wisdom_file=None, dst1: str = "auto"):
         self.grid = _check_grid(grid)
         self.stabiliser = stabiliser
         self.stabiliser_cut = stabiliser_cut
@@ -717,6 +776,12 @@ class FluidSolver:
         if planner_effort not in _r2r.PLANNER_EFFORTS:
             raise ValueError(f"planner_effort must be one of {_r2r.PLANNER_EFFORTS}, got {planner_effort!r}")
         self.planner_effort = planner_effort
+        if dst1 not in DST1_METHODS:
+            raise ValueError(f"dst1 must be one of {DST1_METHODS}, got {dst1!r}")
+        self.dst1 = dst1
+        #: per component: its DST-I by a real DFT of n points (True) or by FFTW's 3-D r2r plan
+        self._rfft_axes = tuple(dst1 == "rfft" or (dst1 == "auto" and a < 2 and grid.shape[a] >= DST1_MIN_CELLS)
+                                for a in range(3))
         self.rotational = bool(rotational)
         self.convection = bool(convection)
         self.shape = tuple(grid.shape)
@@ -786,19 +851,40 @@ class FluidSolver:
         self._buf = []
         self._view = []
         self._eig = []
+        self._rfft = {}
         for a, shape in enumerate(self.face_shapes):
             buf = pyfftw.empty_aligned(shape, dtype=np.float64)
             view = buf[_sl(a, _INNER)]
-            fwd = ["FFTW_RODFT00" if b == a else "FFTW_RODFT10" for b in range(3)]
-            inv = ["FFTW_RODFT00" if b == a else "FFTW_RODFT01" for b in range(3)]
-            self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, (0, 1, 2), fwd)
-            self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, (0, 1, 2), inv)
+            if not self._rfft_axes[a]:
+                fwd = ["FFTW_RODFT00" if b == a else "FFTW_RODFT10" for b in range(3)]
+                inv = ["FFTW_RODFT00" if b == a else "FFTW_RODFT01" for b in range(3)]
+                self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, (0, 1, 2), fwd)
+                self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, (0, 1, 2), inv)
+            else:
+                # the DST-II pair over the two tangential axes by FFTW, the DST-I along the
+                # component's own axis by a real DFT of n points (vesiflow.numerics._dst1); the
+                # r2c buffers and plan are shared by the components whose views have one shape
+                tang = tuple(b for b in range(3) if b != a)
+                self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, tang, ["FFTW_RODFT10"] * 2)
+                self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, tang, ["FFTW_RODFT01"] * 2)
+                rshape, cshape = _dst1.work_shapes(shape, a)
+                if rshape not in self._rfft:
+                    r = pyfftw.empty_aligned(rshape, dtype=np.float64)
+                    c = pyfftw.empty_aligned(cshape, dtype=np.complex128)
+                    key = f"dst1_r2c_{len(self._rfft)}"
+                    self._rfft[rshape] = (r, c, self._plan(key, r, c, (1,), "FFTW_FORWARD"))
+                    r[...] = 0.0
             buf[...] = 0.0
             self._buf.append(buf)
             self._view.append(view)
             self._eig.append(tuple(
                 _r2r.eig_dst1(n[b], h[b]) if b == a else _r2r.eig_dst2(n[b], h[b]) for b in range(3)))
         self._offsets = tuple(tuple(int(b == a) for b in range(3)) for a in range(3))
+        #: per component on the real-DFT path: the buffer's DST-I view, the r2c buffers and plan,
+        #: the weights (None for a component on FFTW's 3-D plan)
+        self._dst1_work = tuple(
+            (_dst1.transform_view(self._buf[a], a), *self._rfft[_dst1.work_shapes(self.face_shapes[a], a)[0]],
+             _dst1.weights(n[a])) if self._rfft_axes[a] else None for a in range(3))
         self._pbuf = pyfftw.empty_aligned(self.shape, dtype=np.float64)
         self._plan("poisson_fwd", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT10"] * 3)
         self._plan("poisson_inv", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT01"] * 3)
@@ -886,14 +972,45 @@ class FluidSolver:
         (interior faces); ``c5 = c3 = 0`` is the plain Helmholtz solve."""
         if self.boundary == "wall":
             for a in range(3):
-                self.plans[f"helmholtz_fwd_{'xyz'[a]}"].execute()
-                self._scale(a, self._buf[a], self._eig[a], self._offsets[a], alpha, c5, c3, k3, k1)
-                self.plans[f"helmholtz_inv_{'xyz'[a]}"].execute()
+                self._helmholtz_component(a, alpha, c5, c3, k3, k1)
         else:
             self.plans["helmholtz_fwd"].execute()
             for a in range(3):
                 self._scale("periodic", self._vhat[a], self._peig, (0, 0, 0), alpha, c5, c3, k3, k1)
             self.plans["helmholtz_inv"].execute()
+
+    def _helmholtz_component(self, a, alpha, c5=0.0, c3=0.0, k3=0.0, k1=0.0):
+        """Velocity buffer ``a`` ← the Helmholtz solve of itself (walls; interior faces)."""
+        fwd, inv = self.plans[f"helmholtz_fwd_{'xyz'[a]}"], self.plans[f"helmholtz_inv_{'xyz'[a]}"]
+        if not self._rfft_axes[a]:
+            fwd.execute()
+            self._scale(a, self._buf[a], self._eig[a], self._offsets[a], alpha, c5, c3, k3, k1)
+            inv.execute()
+            return
+        # DST-II ⊗ DST-II over the tangential axes, the DST-I along axis a (pre, r2c, post), the
+        # multiplier, the DST-I again (its own inverse) and the DST-III ⊗ DST-III: the post of
+        # the first DST-I, the multiplier and the pre of the second are one pass
+        view, r, c, r2c, w = self._dst1_work[a]
+        fwd.execute()
+        _dst1.pre(view, r, w)
+        r2c.execute()
+        _dst1.post_scale_pre(c, view, self._symbol_dst1(a, alpha, c5, c3, k3, k1), r, w, 2.0)
+        r2c.execute()
+        _dst1.post(c, view, 2.0)
+        inv.execute()
+
+    def _symbol_dst1(self, a, alpha, c5, c3, k3, k1):
+        """:meth:`_symbol` of component ``a`` in the order of its DST-I view
+        (:func:`vesiflow.numerics._dst1.transform_view`), C-contiguous, cached alike."""
+        key = (alpha, c5, c3, k3, k1)
+        hit = self._symbols.get(("dst1", a))
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        s = np.ascontiguousarray(_dst1.transform_view(
+            self._symbol(a, self._eig[a], alpha, c5, c3, k3, k1), a))
+        self._symbols.pop(a)  # only the view's order is kept on this path
+        self._symbols[("dst1", a)] = (key, s)
+        return s
 
     def solve_poisson(self, rhs) -> np.ndarray:
         """Solve ``L p = rhs − mean(rhs)`` (7-point Laplacian, Neumann walls or periodic).
@@ -961,10 +1078,7 @@ class FluidSolver:
         if self.boundary == "wall":
             view = self._view[component]
             view[...] = rhs[_sl(component, _INNER)]
-            self.plans[f"helmholtz_fwd_{'xyz'[component]}"].execute()
-            self._scale(component, self._buf[component], self._eig[component], self._offsets[component],
-                        alpha, c5, c3)
-            self.plans[f"helmholtz_inv_{'xyz'[component]}"].execute()
+            self._helmholtz_component(component, alpha, c5, c3)
             return self._buf[component].copy()
         self._pbuf[...] = rhs
         self.plans["poisson_fwd"].execute()
