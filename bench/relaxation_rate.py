@@ -11,13 +11,17 @@ Heaviside), sampled every step, fitted with ``A e^(−r t) + c`` on ``t ≥ --t-
 Rows: the reference (``--reference explicit``: the explicit scheme, rate r_explicit;
 ``lowpass:TAU``: the explicit scheme with the order-16 grid-scale filter of φ at filter_time
 TAU, i.e. without the under-resolved content that drives the explicit Q(t) after t ≈ 4e-4;
+``redistance:K``: the explicit scheme with φ redistanced every K steps, ``Params.redistance_every``,
+which removes the non-distance content that the band's own shear writes into φ and that drives
+the explicit 64³ Q(t) through zero at a constant rate, bench/relaxation_drift.py;
 cached in ``--cache`` so that a second call does not redo it), then the stabilised scheme at each ``--gains`` for each
 ``--symbols`` (``isotropic``: today's ``dt (s5 k⁵ + s3 k³)``; ``selective``: the scale-selective
 symbol of :func:`vesiflow.model.stepping.stabiliser_cut`; ``semi``, ``semi+isotropic``,
 ``semi+selective``: the semi-implicit bending force of :mod:`vesiflow.numerics.semi_implicit`
 without / with the volume stabiliser's stretching term of that symbol, model-rate factor
 ``--si-bending``) and each ``--accuracy`` (the
-``time_accuracy`` tolerance; ``none`` = the gain alone sets dt). Columns: the median dt, its
+``time_accuracy`` tolerance; ``none`` = the gain alone sets dt); ``--redistance K`` gives the
+stabilised runs ``redistance_every`` K too (default 0: as in production). Columns: the median dt, its
 ratio to the explicit step (dt_safety · the bending limit, the explicit run's own dt), the
 steps, the fitted rate and its ratio to r_explicit, the fit's rms residual relative to |A|, the
 symbol's slowdown factor at the shape scale k = 1/R (``shape_slowdown``) and the wall time.
@@ -149,6 +153,8 @@ def main(argv=None):
     ap.add_argument("--reference", default="explicit",
                     help="explicit (the paper's scheme) or lowpass:TAU (explicit with the order-16 grid-scale "
                          "filter of phi, filter_time TAU: the explicit run without its under-resolved content)")
+    ap.add_argument("--redistance", type=int, default=0,
+                    help="redistance_every of the stabilised runs (0: never, as in production)")
     ap.add_argument("--cache", default=None, help="JSON file for the explicit reference (default: none)")
     ap.add_argument("--dump", default=None, help="npz file for every run's (t, Q) series")
     a = ap.parse_args(argv)
@@ -156,10 +162,16 @@ def main(argv=None):
     base = dict(Re=a.re, We=1e-4, Wc=0.3, area_constraint=0.0, checkpoint_every_seconds=None)
     key = f"n{a.n}-re{a.re:g}-t{a.t_end:g}" + ("" if a.explicit_safety == 0.5 else f"-s{a.explicit_safety:g}")
     ref_params = dict(dt_safety=a.explicit_safety, **base)
-    if a.reference != "explicit":
-        tau_f = float(a.reference.partition(":")[2])
+    kind, _, value = a.reference.partition(":")
+    if kind == "lowpass":
+        tau_f = float(value)
         key += f"-lowpass{tau_f:g}"
         ref_params.update(filter_order=16, filter_time=tau_f)
+    elif kind == "redistance":
+        key += f"-redistance{int(value)}"
+        ref_params.update(redistance_every=int(value))
+    elif kind != "explicit":
+        raise SystemExit(f"--reference must be explicit, lowpass:TAU or redistance:K, got {a.reference!r}")
     cache = json.loads(Path(a.cache).read_text()) if a.cache and Path(a.cache).exists() else {}
     if key in cache:
         ref = cache[key]
@@ -178,7 +190,7 @@ def main(argv=None):
     te_e = crossing_time(t, q, early)
     series = {"explicit_t": t, "explicit_q": q}
     print(f"N = {a.n}, Re = {a.re:g}, t_end = {a.t_end:g}, fit on {a.t_skip:g} <= t <= {a.t_fit_end:g}, "
-          f"margin {a.margin}, reference {a.reference}; t_1/e (t_.6): Q falls to Q(0)/e (Q(0)/sqrt(e)); "
+          f"margin {a.margin}, reference {a.reference}, stabilised redistance_every {a.redistance}; t_1/e (t_.6): Q falls to Q(0)/e (Q(0)/sqrt(e)); "
           f"curve_err: max |Q - Q_reference| / Q_reference(0)")
     head = (f"{'scheme':<11}{'symbol':<11}{'accuracy':>9}{'gain':>7}{'dt':>10}{'dt/dt_expl':>11}{'steps':>7}"
             f"{'rate':>9}{'rate/expl':>10}{'fit_rms':>9}{'t1e/t1e':>9}{'t.6/t.6':>9}{'curve_err':>10}{'slowdown':>9}{'wall_s':>8}")
@@ -189,7 +201,7 @@ def main(argv=None):
         for acc in a.accuracy.split(","):
             for g in (float(x) for x in a.gains.split(",")):
                 p = Params(time_stepping="stabilised", dt_gain=g, time_accuracy=None if acc == "none" else float(acc),
-                           stabiliser_margin=a.margin, **variant(sym, a), **base)
+                           stabiliser_margin=a.margin, redistance_every=a.redistance, **variant(sym, a), **base)
                 try:
                     ts, qs, dts, wall = relax(grid, p, a.t_end, a.threads)
                 except FloatingPointError as err:
