@@ -16,7 +16,8 @@ Usage: ``python bench/relaxation_drift.py --n 64 --t-end 4e-4 [--safety 0.5] [--
 [--symbol explicit|selective:GAIN] [--set redistance_every=50] [--force-check 8e-4] [--npz out.npz]``
 
 ``--force-check T``: at time T, the l = 2 projection of the bending force of φ and of the signed
-distance of its zero set, for eq 27 (the run's), eq 2 and ε = 2.5 Δx.
+distance of its zero set, for eq 27 (the run's), eq 2 and ε = 2.5 Δx, and the δ-weighted P2
+projections of the parts of eq 27's Δ_Γ H = ΔH − H ∂_n H − nᵀ(∇²H)n.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ import numpy as np  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
 from vesiflow.model import shapes, stepping  # noqa: E402
 from vesiflow.model.params import Params  # noqa: E402
-from vesiflow.numerics import fluid, integrals, redistance, regularization  # noqa: E402
+from vesiflow.numerics import _stencils, fluid, forces, integrals, redistance, regularization  # noqa: E402
 
 R = 0.2
 STRETCH = 1.06
@@ -113,6 +114,23 @@ def bending_p2(phi, grid, params, **over):
     return float(np.sum((f[0] * x[0] + f[1] * x[1] + f[2] * x[2]) / r * p2)) * grid.cell_volume
 
 
+def laplace_beltrami_terms(phi, grid, params):
+    """δ_ε-weighted P2 projections ``Σ δ_ε X P2(cos θ) dV`` of the parts of eq 27's Δ_Γ H in the
+    compact form (:meth:`vesiflow.numerics.forces.MembraneGeometry.laplace_beltrami`): X = ΔH,
+    H ∂_n H, nᵀ(∇²H)n and their combination Δ_Γ H (eq 27's bending density is 2α Δ_Γ H + …)."""
+    geo = forces.MembraneGeometry(phi, grid, eps=params.eps_cells * grid.dx, delta=params.delta_form)
+    H, n, d = geo.H, geo.n, geo.delta_field
+    hess = _stencils.hessian(H, grid.spacing)
+    g = _stencils.gradient(H, grid.spacing)
+    lap = np.einsum("ii...->...", hess)
+    h_dn = H * (g * n).sum(axis=0)
+    nhn = np.einsum("i...,ij...,j...->...", n, hess, n)
+    x = [xi - 0.5 * (lo + hi) for xi, lo, hi in zip(grid.mesh(), grid.lower, grid.upper)]
+    p2 = 1.5 * x[2] ** 2 / (x[0] ** 2 + x[1] ** 2 + x[2] ** 2) - 0.5
+    return {k: float(np.sum(d * v * p2)) * grid.cell_volume
+            for k, v in (("lapH", lap), ("H dnH", h_dn), ("nT hess(H) n", nhn), ("LB H", lap - h_dn - nhn))}
+
+
 def force_check(state, grid, params, out):
     """The l = 2 bending force of the state's φ against that of its zero set's signed distance
     (:func:`vesiflow.numerics.redistance.redistance`), for eq 27 (the run's), eq 2 and ε = 2.5 Δx:
@@ -123,6 +141,9 @@ def force_check(state, grid, params, out):
         cells.append(f"{label}: {bending_p2(state.phi, grid, params, **over):.2f} / {bending_p2(rd.phi, grid, params, **over):.2f}")
     out(f"  t = {state.t:.3e}: bending Fb_P2 of phi / of its signed distance (zero set moved "
         f"{rd.shift_max:.2e} cells): " + "; ".join(cells), flush=True)
+    a, b = laplace_beltrami_terms(state.phi, grid, params), laplace_beltrami_terms(rd.phi, grid, params)
+    out("    eq 27's Laplace-Beltrami of H, delta-weighted P2 projections, phi / signed distance: "
+        + "; ".join(f"{k}: {a[k]:.3f} / {b[k]:.3f}" for k in a), flush=True)
 
 
 def params_of(symbol, re, safety, **over):

@@ -17,7 +17,8 @@ the ``time_axis``/``time_shape_slowdown`` run attributes and the wall time. A va
 blows up prints its error.
 
 Usage: ``python bench/time_accuracy.py [--n 32] [--t-end 0.004] [--cases prolate:0.9,oblate:0.8]
-[--variants isotropic:100,selective:100,selective:20] [--no-explicit]``
+[--variants isotropic:100,selective:100,selective:20] [--no-explicit] [--explicit-redistance 50]
+[--redistance 0]``
 """
 
 from __future__ import annotations
@@ -71,6 +72,10 @@ def main(argv=None):
     ap.add_argument("--variants", default="isotropic:100,selective:100,selective:20")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--no-explicit", action="store_true")
+    ap.add_argument("--explicit-redistance", type=int, default=0,
+                    help="redistance_every of the explicit reference (0: never, the paper's scheme; at 64³ the "
+                         "explicit run drifts without it, bench/relaxation_drift.py)")
+    ap.add_argument("--redistance", type=int, default=0, help="redistance_every of the variants (0: as in production)")
     a = ap.parse_args(argv)
     grid = Grid(a.n)
     print(f"N = {a.n}, t_end = {a.t_end:g}, default sweep model; de/e: max |e - e_expl| / e_expl, "
@@ -84,14 +89,15 @@ def main(argv=None):
             phi0 = shapes.family(fam, grid, float(tau), R0=0.2)
         ref = None
         if not a.no_explicit:
-            ref, wall = run(phi0, grid, a.threads, t_end=a.t_end)
+            ref, wall = run(phi0, grid, a.threads, t_end=a.t_end, redistance_every=a.explicit_redistance)
             print(f"{fam + ' ' + tau:<14}{'explicit':<22}{int(ref.step.values[-1]):>6}"
                   f"{float(np.median(ref.dt.values[1:])):>10.3e}{1.0:>8.1f}{0.0:>9.4f}{0.0:>9.4f}{0.0:>8.4f}"
                   f"{float(ref.energy.values[-1]):>8.4f}{float(ref.reduced_volume.values[-1]):>8.4f}"
                   f"{ref.attrs['time_shape_slowdown']:>9.3f}{wall:>8.1f}  {ref.attrs['time_axis']}", flush=True)
         for var in a.variants.split(","):
             parts = var.split(":")
-            kw = dict(time_stepping="stabilised", dt_gain=float(parts[1]), **symbol_params(parts[0]))
+            kw = dict(time_stepping="stabilised", dt_gain=float(parts[1]), redistance_every=a.redistance,
+                      **symbol_params(parts[0]))
             if len(parts) > 2 and parts[2] not in ("", "none"):
                 kw["time_accuracy"] = float(parts[2])
             if len(parts) > 3:
