@@ -7,6 +7,8 @@ global area constraint κ = 1e6, stabilised steps) unless ``--kappa 0``:
   total energy after its least value);
 * ``paper-ellipsoid``: the paper's ellipsoid a = b = 0.35, c = 0.1 at ``--n`` 64, gain 1000, to
   t = 4.5 (target 1);
+* ``paper-dumbbell``: the paper's dumbbell α = 0.22, w = 0.13, r = 0.18 (config/paper.yaml), likewise
+  (target 1);
 * ``thin``: a thin shape given as ``--phi0 FILE.npy`` at ``--n`` 48, gain 100, to t = 0.1
   (target 3: does it blow up?), e.g. the discocyte τ = 0.60, R0 = 0.3 of ``shapes.discocyte``
   (the sweep branch's family; 3.6 cells thick, curvature radius 4.4 cells at 48³);
@@ -52,6 +54,7 @@ from vesiflow.runs.simulate import SimulationError, simulate  # noqa: E402
 
 CASES = {"prolate": dict(n=32, gain=100.0, t_end=1.0, every=50),
          "paper-ellipsoid": dict(n=64, gain=1000.0, t_end=4.5, every=50),
+         "paper-dumbbell": dict(n=64, gain=1000.0, t_end=4.5, every=50),
          "thin": dict(n=48, gain=100.0, t_end=0.1, every=10),
          "sweep": dict(n=64, gain=1000.0, t_end=0.05, every=5)}
 #: the default sweep's run keys (config/config.yaml) for ``--case sweep``
@@ -68,6 +71,8 @@ def initial(case, grid, phi0=None, family=None):
         return shapes.prolate(grid, 0.9, R0=0.2)
     if case == "paper-ellipsoid":
         return shapes.ellipsoid(grid, 0.35, 0.35, 0.1)
+    if case == "paper-dumbbell":
+        return shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18)
     if case == "sweep":
         if family is None:
             raise SystemExit("--case sweep needs --family NAME --tau T (and --r0 R0, default 0.2)")
