@@ -5,6 +5,7 @@ import pytest
 import xarray as xr
 
 from vesiflow.analysis import plotting
+from vesiflow.analysis.energy_law import energy_law
 from vesiflow.analysis.sweep import TAU_ESTIMATES_TOL, case_summary, sweep_dataset, write_case_summary
 from vesiflow.runs.cases import CaseSpec, run_case, write_initial_shape
 from vesiflow.runs.io import write_netcdf
@@ -50,6 +51,9 @@ def test_case_summary_matches_run(summaries):
     assert float(summ.thickness_cells_final) == float(run.min_thickness_cells[-1]) > 2.0
     assert float(summ.tau_mesh_final) == float(run.reduced_volume_mesh[-1]) > 0
     assert summ.reduced_volume_mesh.attrs["long_name"]
+    law = energy_law(run)   # the energy law after the transient, as its own module computes it
+    assert int(summ.energy_law_records) == law.checked and int(summ.energy_rise_records) == law.rises
+    np.testing.assert_array_equal(summ.energy_rise_max, law.max_rise)
 
 
 def test_sweep_dataset_orders_and_aligns_cases(summaries):
@@ -66,6 +70,8 @@ def test_sweep_dataset_orders_and_aligns_cases(summaries):
     # classified from the final phi (the 16^3 oblate tau = 0.9 stays oblate by t = 1e-4)
     assert list(sweep.shape_class.values) == ["oblate", "prolate"]
     assert sweep.shape_axis.dims == ("case", "component")
+    np.testing.assert_array_equal(sweep.energy_rise_max.sel(case="prolate-tau0.900-n16"), prolate.energy_rise_max)
+    assert sweep.energy_rise_max.dims == ("case",) and "0.0001" in sweep.energy_rise_max.attrs["long_name"]
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ from typing import Sequence
 import numpy as np
 import xarray as xr
 
-from vesiflow.analysis import shape
+from vesiflow.analysis import energy_law, shape
 from vesiflow.grid import Grid
 from vesiflow.runs.variables import VARIABLES
 from vesiflow.runs.io import provenance, write_netcdf
@@ -92,6 +92,7 @@ def case_summary(run: str | Path | xr.Dataset) -> xr.Dataset:
     for name, (src, idx, long_name) in _FINAL.items():
         value = ds.time.values[idx] if src == "time" else ds[src].values[idx] if src in ds else np.nan
         out[name] = ((), float(value), {"long_name": long_name, "units": "1"})
+    _energy_law(ds, out)
     for name in SERIES:
         if name in ds:
             out[name] = ds[name]
@@ -112,6 +113,25 @@ def case_summary(run: str | Path | xr.Dataset) -> xr.Dataset:
     out.attrs = dict(ds.attrs)
     out.attrs["title"] = f"vesiflow case summary {ds.attrs.get('case', '')}"
     return out
+
+
+def _energy_law(ds: xr.Dataset, out: xr.Dataset) -> None:
+    """The energy law of the run after its transient (:mod:`vesiflow.analysis.energy_law`) as
+    three scalars of ``out`` (NaN where the run file lacks a variable it reads)."""
+    if all(name in ds for name in ("total_energy", "max_velocity")):
+        law = energy_law.energy_law(ds)
+        values = (law.checked, law.rises, law.max_rise)
+    else:
+        values = (np.nan, np.nan, np.nan)
+    after = "after the transient (from the first peak of max abs(u); vesiflow.analysis.energy_law)"
+    for name, value, long_name in zip(
+            ("energy_law_records", "energy_rise_records", "energy_rise_max"), values,
+            (f"records checked for the energy law {after}",
+             f"records whose total energy rose {after}",
+             f"largest rise of the total energy from one record to the next, relative, {after}; "
+             f"issue 17 asks for at most {energy_law.RISE_TOL:g} (negative: it fell at every record; "
+             "NaN: no record checked)")):
+        out[name] = ((), float(value), {"long_name": long_name, "units": "1"})
 
 
 def write_case_summary(run_path, path) -> None:
