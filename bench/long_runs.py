@@ -80,6 +80,14 @@ def initial(case, grid, phi0=None, family=None):
     raise SystemExit("--case thin needs --phi0 FILE.npy (the initial level set on the --n grid)")
 
 
+def _below_from(t, u, bound) -> str:
+    """The first time from which ``u`` stays below ``bound`` at every later record."""
+    above = np.flatnonzero(u >= bound)
+    if above.size == 0:
+        return f"{t[0]:.4g}"
+    return f"{t[above[-1] + 1]:.4g}" if above[-1] + 1 < t.size else "never (above at the last record)"
+
+
 def summarise(df: pd.DataFrame, label: str = "") -> None:
     """Print the issue-17 table of a diagnostics frame (rows on ``time``)."""
     t = df["time"].to_numpy()
@@ -98,11 +106,16 @@ def summarise(df: pd.DataFrame, label: str = "") -> None:
         ("records with a rise / largest rise between records", f"{int(np.sum(rise_rec > 0))} of {rise_rec.size} / "
                                                               f"{rise_rec.max() if rise_rec.size else 0:+.2e}"),
         ("max abs(u) after t = 0.5 (max, end)", f"{u_late.max():.3e}, {u_late[-1]:.3e}" if u_late.size else "n/a"),
+        ("max abs(u) below 1e-2 at every record from t =", _below_from(t, df["max_velocity"].to_numpy(), 1e-2)),
+        ("max abs(area drift), abs(volume drift) from t = 0.5, regularised / mesh",
+         f"{np.abs(df['area_drift'][late]).max():.3e} / {np.abs(df['area_drift_mesh'][late]).max():.3e}, "
+         f"{np.abs(df['volume_drift'][late]).max():.3e} / {np.abs(df['volume_drift_mesh'][late]).max():.3e}"
+         if late.any() else "n/a"),
         ("max abs(area drift), regularised / mesh", f"{np.abs(df['area_drift']).max():.3e} / "
                                                 f"{np.abs(df['area_drift_mesh']).max():.3e}"),
         ("max abs(volume drift), regularised / mesh", f"{np.abs(df['volume_drift']).max():.3e} / "
                                                   f"{np.abs(df['volume_drift_mesh']).max():.3e}"),
-        ("max abs(tau - tau_mesh) (at end)", f"{gap.max():.4f} ({gap[-1]:.4f})"),
+        ("max abs(tau - tau_mesh) (its t; at end)", f"{gap.max():.4f} (t = {t[int(np.argmax(gap))]:.4g}; {gap[-1]:.4f})"),
         ("tau (regularised, mesh) at the end", f"{df['reduced_volume'].iloc[-1]:.5f}, "
                                                f"{df['reduced_volume_mesh'].iloc[-1]:.5f}"),
         ("stretch range on the band at the end", f"{df['min_stretch'].iloc[-1]:.3f} … {df['max_stretch'].iloc[-1]:.3f}"),
