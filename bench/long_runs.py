@@ -7,6 +7,8 @@ global area constraint κ = 1e6, stabilised steps) unless ``--kappa 0``:
   total energy after its least value);
 * ``paper-ellipsoid``: the paper's ellipsoid a = b = 0.35, c = 0.1 at ``--n`` 64, gain 1000, to
   t = 4.5 (target 1);
+* ``paper-dumbbell``: the paper's dumbbell α = 0.22, w = 0.13, r = 0.18 (config/paper.yaml), likewise
+  (target 1);
 * ``thin``: a thin shape given as ``--phi0 FILE.npy`` at ``--n`` 48, gain 100, to t = 0.1
   (target 3: does it blow up?), e.g. the discocyte τ = 0.60, R0 = 0.3 of ``shapes.discocyte``
   (the sweep branch's family; 3.6 cells thick, curvature radius 4.4 cells at 48³);
@@ -52,6 +54,7 @@ from vesiflow.runs.simulate import SimulationError, simulate  # noqa: E402
 
 CASES = {"prolate": dict(n=32, gain=100.0, t_end=1.0, every=50),
          "paper-ellipsoid": dict(n=64, gain=1000.0, t_end=4.5, every=50),
+         "paper-dumbbell": dict(n=64, gain=1000.0, t_end=4.5, every=50),
          "thin": dict(n=48, gain=100.0, t_end=0.1, every=10),
          "sweep": dict(n=64, gain=1000.0, t_end=0.05, every=5)}
 #: the default sweep's run keys (config/config.yaml) for ``--case sweep``
@@ -68,11 +71,21 @@ def initial(case, grid, phi0=None, family=None):
         return shapes.prolate(grid, 0.9, R0=0.2)
     if case == "paper-ellipsoid":
         return shapes.ellipsoid(grid, 0.35, 0.35, 0.1)
+    if case == "paper-dumbbell":
+        return shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18)
     if case == "sweep":
         if family is None:
             raise SystemExit("--case sweep needs --family NAME --tau T (and --r0 R0, default 0.2)")
         return shapes.family(family[0], grid, family[1], R0=family[2])
     raise SystemExit("--case thin needs --phi0 FILE.npy (the initial level set on the --n grid)")
+
+
+def _below_from(t, u, bound) -> str:
+    """The first time from which ``u`` stays below ``bound`` at every later record."""
+    above = np.flatnonzero(u >= bound)
+    if above.size == 0:
+        return f"{t[0]:.4g}"
+    return f"{t[above[-1] + 1]:.4g}" if above[-1] + 1 < t.size else "never (above at the last record)"
 
 
 def summarise(df: pd.DataFrame, label: str = "") -> None:
@@ -93,11 +106,16 @@ def summarise(df: pd.DataFrame, label: str = "") -> None:
         ("records with a rise / largest rise between records", f"{int(np.sum(rise_rec > 0))} of {rise_rec.size} / "
                                                               f"{rise_rec.max() if rise_rec.size else 0:+.2e}"),
         ("max abs(u) after t = 0.5 (max, end)", f"{u_late.max():.3e}, {u_late[-1]:.3e}" if u_late.size else "n/a"),
+        ("max abs(u) below 1e-2 at every record from t =", _below_from(t, df["max_velocity"].to_numpy(), 1e-2)),
+        ("max abs(area drift), abs(volume drift) from t = 0.5, regularised / mesh",
+         f"{np.abs(df['area_drift'][late]).max():.3e} / {np.abs(df['area_drift_mesh'][late]).max():.3e}, "
+         f"{np.abs(df['volume_drift'][late]).max():.3e} / {np.abs(df['volume_drift_mesh'][late]).max():.3e}"
+         if late.any() else "n/a"),
         ("max abs(area drift), regularised / mesh", f"{np.abs(df['area_drift']).max():.3e} / "
                                                 f"{np.abs(df['area_drift_mesh']).max():.3e}"),
         ("max abs(volume drift), regularised / mesh", f"{np.abs(df['volume_drift']).max():.3e} / "
                                                   f"{np.abs(df['volume_drift_mesh']).max():.3e}"),
-        ("max abs(tau - tau_mesh) (at end)", f"{gap.max():.4f} ({gap[-1]:.4f})"),
+        ("max abs(tau - tau_mesh) (its t; at end)", f"{gap.max():.4f} (t = {t[int(np.argmax(gap))]:.4g}; {gap[-1]:.4f})"),
         ("tau (regularised, mesh) at the end", f"{df['reduced_volume'].iloc[-1]:.5f}, "
                                                f"{df['reduced_volume_mesh'].iloc[-1]:.5f}"),
         ("stretch range on the band at the end", f"{df['min_stretch'].iloc[-1]:.3f} … {df['max_stretch'].iloc[-1]:.3f}"),
