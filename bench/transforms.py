@@ -10,7 +10,7 @@ the real DFT, z by FFTW's plan);
 the same velocity transform split into a 2-D DST-II over the tangential axes and a 1-D DST-I
 along the normal one (where the time goes); every kind again in float32 (what lead 3, float32
 transforms, would save); and the real DFT of the same size (what FFTW's r2c kinds cost, for
-comparison). The walled step needs all eight transforms: see docs/incoming-speed.md, "Fewer
+comparison). The walled step needs all eight transforms: see docs/validation.md, "Fewer
 transforms per step".
 
     python bench/transforms.py [--n 64] [--reps 40]
