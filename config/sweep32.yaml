@@ -6,6 +6,9 @@
 # refused at 32^3 (rim curvature radius c^2/a = 0.70 and 0.88 cells < 1): the discocytes at those tau
 # replace them. Oblate tau = 0.60 and 0.55 are left out (run them at 48^3 or more).
 # The global area constraint keeps tau, the sweep's variable, where the case put it.
+# Its oblates and discocytes do not keep the energy law: after the transient their total energy
+# rises at every record (e by +0.2..+2.4 % by t = 0.05; sweep.nc energy_rise_max 2.5e-4..3.4e-3
+# per record, against 1e-4); the prolates hold (docs/validation.md, "Target 4 on the 32^3 sweep").
 grid:
   n: 32
 sweep:
