@@ -5,8 +5,9 @@ For each ``--cases`` (``family:tau``, default sweep families, R0 = 0.2, ``--n`` 
 default sweep's model (config/config.yaml: Re = 0.01, We = 1e-4, Wc = 0.3, κ = 1e6,
 ``diagnostics_every`` 5) the case runs through ``vesiflow.runs.simulate`` (the production loop)
 to ``--t-end``: once with the explicit scheme (unless ``--no-explicit``) and once per
-``--variants`` (``symbol:gain[:accuracy[:margin]]``, e.g. ``isotropic:100``, ``selective:100:0.1``,
-``selective:100:none:0.25``; symbols ``isotropic``, ``selective`` and ``semi/B/S`` (the
+``--variants`` (``symbol:gain[:accuracy[:margin[:redistance]]]``, e.g. ``isotropic:100``,
+``selective:100:0.1``, ``selective:100:none:0.25``, ``selective:1000:0.05::50`` (redistance_every 50
+for that variant, overriding ``--redistance``); symbols ``isotropic``, ``selective`` and ``semi/B/S`` (the
 semi-implicit bending force): :func:`symbol_params`).
 Printed per variant: steps, median dt and its ratio to the explicit run's, the largest relative
 difference of the total energy and of the reduced bending energy e from the explicit run's at
@@ -18,7 +19,7 @@ blows up prints its error.
 
 Usage: ``python bench/time_accuracy.py [--n 32] [--t-end 0.004] [--cases prolate:0.9,oblate:0.8]
 [--variants isotropic:100,selective:100,selective:20] [--no-explicit] [--explicit-redistance 50]
-[--redistance 0]``
+[--redistance 0] [--at 0.001,0.002]``
 """
 
 from __future__ import annotations
@@ -75,9 +76,20 @@ def main(argv=None):
     ap.add_argument("--explicit-redistance", type=int, default=0,
                     help="redistance_every of the explicit reference (0: never, the paper's scheme; at 64³ the "
                          "explicit run drifts without it, bench/relaxation_drift.py)")
+    ap.add_argument("--at", default="", help="comma-separated times: also print e and the total energy of every "
+                                             "run there (linear interpolation between records)")
     ap.add_argument("--redistance", type=int, default=0, help="redistance_every of the variants (0: as in production)")
     a = ap.parse_args(argv)
     grid = Grid(a.n)
+    at = [float(x) for x in a.at.split(",") if x]
+
+    def at_line(ds, label):
+        if at:
+            e = np.interp(at, ds.time.values, ds.energy.values)
+            E = np.interp(at, ds.time.values, ds.total_energy.values)
+            print(f"    {label} at t = {', '.join(f'{x:g}' for x in at)}: e {' '.join(f'{v:.4f}' for v in e)}; "
+                  f"E {' '.join(f'{v:.2f}' for v in E)}", flush=True)
+
     print(f"N = {a.n}, t_end = {a.t_end:g}, default sweep model; de/e: max |e - e_expl| / e_expl, "
           f"de_rel: max |e - e_expl| / (e_expl(0) - e_expl(t_end)), dE/E: the same for the total energy")
     print(f"{'case':<14}{'variant':<22}{'steps':>6}{'dt':>10}{'dt/expl':>8}{'dE/E':>9}{'de/e':>9}{'de_rel':>8}"
@@ -94,14 +106,17 @@ def main(argv=None):
                   f"{float(np.median(ref.dt.values[1:])):>10.3e}{1.0:>8.1f}{0.0:>9.4f}{0.0:>9.4f}{0.0:>8.4f}"
                   f"{float(ref.energy.values[-1]):>8.4f}{float(ref.reduced_volume.values[-1]):>8.4f}"
                   f"{ref.attrs['time_shape_slowdown']:>9.3f}{wall:>8.1f}  {ref.attrs['time_axis']}", flush=True)
+            at_line(ref, "explicit")
         for var in a.variants.split(","):
             parts = var.split(":")
             kw = dict(time_stepping="stabilised", dt_gain=float(parts[1]), redistance_every=a.redistance,
                       **symbol_params(parts[0]))
             if len(parts) > 2 and parts[2] not in ("", "none"):
                 kw["time_accuracy"] = float(parts[2])
-            if len(parts) > 3:
+            if len(parts) > 3 and parts[3] not in ("", "none"):
                 kw["stabiliser_margin"] = float(parts[3])
+            if len(parts) > 4 and parts[4] != "":
+                kw["redistance_every"] = int(parts[4])
             try:
                 ds, wall = run(phi0, grid, a.threads, t_end=a.t_end, **kw)
             except SimulationError as err:
@@ -123,6 +138,7 @@ def main(argv=None):
                   f"{de:>9.4f}{de_rel:>8.4f}{float(ds.energy.values[-1]):>8.4f}"
                   f"{float(ds.reduced_volume.values[-1]):>8.4f}{ds.attrs['time_shape_slowdown']:>9.3f}{wall:>8.1f}"
                   f"  {ds.attrs['time_axis']}", flush=True)
+            at_line(ds, var)
 
 
 if __name__ == "__main__":
