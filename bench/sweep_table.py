@@ -14,7 +14,12 @@ With ``--baseline-md docs/validation.md`` first a table against the default swee
 run (``energy_rise_records`` of ``energy_law_records`` in sweep.nc, the largest relative rise
 per record).
 
+With ``--runs DIR2,...`` only a table from the run files of DIR and DIR2... (for ``--cases``): stop,
+steps, final and least e, energy law, drifts, final max abs(u) (for directories without a
+sweep.nc, e.g. a few cases run as targets).
+
 Usage: ``python bench/sweep_table.py DIR [--against DIR] [--baseline-md docs/validation.md]``
+``python bench/sweep_table.py DIR --runs DIR2[,DIR3] [--cases CASE,...]``
 """
 
 from __future__ import annotations
@@ -88,6 +93,31 @@ def baseline_md(path: str | Path, section: str) -> dict:
     return out
 
 
+def runs_table(dirs: list[str], cases: list[str] | None) -> None:
+    """From the run files alone (no sweep.nc needed): per case and directory the stop, steps,
+    final and least e, the energy law after the transient (:mod:`vesiflow.analysis.energy_law`),
+    the drifts and the final max abs(u)."""
+    from vesiflow.analysis import energy_law
+
+    print("| case | run | stop (t) | steps | e end | e least (t) | energy rises after the transient: records (largest) "
+          "| area / volume drift | max abs(u) at the end |")
+    print("|" + "---|" * 9)
+    names = cases or sorted({p.name for d in dirs for p in (Path(d) / "results" / "cases").iterdir()})
+    for case in names:
+        for d in dirs:
+            path = Path(d) / "results" / "cases" / case / "run.nc"
+            if not path.exists():
+                continue
+            with xr.open_dataset(path) as run:
+                law = energy_law.energy_law(run)
+                e = run.energy.values
+                i = int(np.argmin(e))
+                print(f"| {case.replace('-n64', '').replace('-tau', ' ')} | {Path(d).name} | {run.attrs.get('stop_reason')} "
+                      f"({float(run.time[-1]):.4f}) | {int(run.step[-1])} | {e[-1]:.4f} | {e[i]:.4f} ({float(run.time[i]):.4f}) | "
+                      f"{law.rises} of {law.checked} ({law.max_rise:+.1e}) | {100 * float(run.area_drift[-1]):+.2f} / "
+                      f"{100 * float(run.volume_drift[-1]):+.2f} % | {float(run.max_velocity[-1]):.3f} |")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("dir")
@@ -96,28 +126,35 @@ def main(argv=None):
                     "'| family tau | class | τ | e | error | d_max / d_rms | stop | t |' (docs/validation.md, "
                     "'The default sweep at 64³, session 8'): adds its e, error, stop, t and the differences")
     ap.add_argument("--baseline-section", default="The default sweep at 64³, session 8")
+    ap.add_argument("--runs", default=None, help="comma-separated directories: only the run-file table "
+                    "(runs_table) of these, for --cases (comma-separated case ids; default all)")
+    ap.add_argument("--cases", default=None)
     a = ap.parse_args(argv)
+    if a.runs:
+        runs_table([a.dir] + a.runs.split(","), a.cases.split(",") if a.cases else None)
+        return
     rows = load(a.dir)
     other = load(a.against) if a.against else None
     base = baseline_md(a.baseline_md, a.baseline_section) if a.baseline_md else None
     if base is not None:
-        print("| case | stop (base) | t (base) | e (base) | excess (base) | stop | t | steps | e | excess | Δe | "
-              "energy rises after the transient / records (largest) |")
-        print("|" + "---|" * 12)
+        print("| case | base: stop (t), e, excess | stop (t) | steps | dt (× expl) | e | excess | Δe | area / volume drift | "
+              "energy rises after the transient: records (largest) | wall s |")
+        print("|" + "---|" * 11)
         for case, r in rows.items():
             key = case.replace("-n64", "").replace("-tau", " ")
             fam, tau = key.split()
             b = base[(fam, round(float(tau), 2))]
-            print(f"| {fam} {float(tau):.2f} | {b['stop']} | {b['t']:.3f} | {b['e']:.4f} | {b['error']} | {r['stop']} | "
-                  f"{r['t']:.3f} | {r['steps']} | {r['e']:.4f} | {100 * r['excess']:+.2f} % | {r['e'] - b['e']:+.4f} | "
-                  f"{r['rises']} / {r['law']} ({r['rise_max']:+.1e}) |")
+            print(f"| {fam} {float(tau):.2f} | {b['stop']} ({b['t']:.3f}), {b['e']:.4f}, {b['error']} | {r['stop']} ({r['t']:.3f}) | "
+                  f"{r['steps']} | {r['gain']:.0f} | {r['e']:.4f} | {100 * r['excess']:+.2f} % | {r['e'] - b['e']:+.4f} | "
+                  f"{100 * r['area']:+.2f} / {100 * r['volume']:+.2f} % | {r['rises']} of {r['law']} ({r['rise_max']:+.1e}) | "
+                  f"{r['wall']:.0f} |")
         print(f"\nmax |Δe| {max(abs(r['e'] - base[(c.split('-')[0], round(float(c.split('-tau')[1][:5]), 2))]['e']) for c, r in rows.items()):.4f}; "
               f"within 1 % of the branch: {sum(abs(r['excess']) < 0.01 for r in rows.values())} of {len(rows)} "
               f"(base: {sum(abs(float(b['error'].replace('−', '-').rstrip(' %'))) < 1 for b in base.values())} of {len(base)})\n")
     head = ("| case | class | stop | t | steps | dt (× expl) | dt·rate | e | τ | excess | area drift | "
             "vol drift | wall s | time_axis |")
     if other:
-        head = head[:-1] + " Δe | Δτ | Δexcess | wall s (other) | stop (other) |"
+        head = head + " Δe | Δτ | Δexcess | wall s (other) | stop (other) |"
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for case, r in rows.items():
