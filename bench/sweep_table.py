@@ -151,30 +151,40 @@ def main(argv=None):
         print(f"\nmax |Δe| {max(abs(r['e'] - base[(c.split('-')[0], round(float(c.split('-tau')[1][:5]), 2))]['e']) for c, r in rows.items()):.4f}; "
               f"within 1 % of the branch: {sum(abs(r['excess']) < 0.01 for r in rows.values())} of {len(rows)} "
               f"(base: {sum(abs(float(b['error'].replace('−', '-').rstrip(' %'))) < 1 for b in base.values())} of {len(base)})\n")
-    head = ("| case | class | stop | t | steps | dt (× expl) | dt·rate | e | τ | excess | area drift | "
-            "vol drift | wall s | time_axis |")
     if other:
-        head = head + " Δe | Δτ | Δexcess | wall s (other) | stop (other) |"
-    print(head)
-    print("|" + "---|" * (head.count("|") - 1))
-    for case, r in rows.items():
-        axis = "physical" if r["axis"] == "physical" else f"not (mobility {r['mob']:.3f})"
-        line = (f"| {case.replace('-n64', '').replace('-tau', ' ')} | {r['cls']} | {r['stop']} | {r['t']:.4f} | "
-                f"{r['steps']} | {r['dt']:.3g} ({r['gain']:.0f}) | {r['dtr']:.3f} | {r['e']:.4f} | {r['tau']:.4f} | "
-                f"{100 * r['excess']:+.2f} % | {r['area']:+.2e} | {r['volume']:+.2e} | {r['wall']:.1f} | {axis} |")
-        if other:
+        print("| case | other: stop (t), steps, e, excess, rises | stop (t) | steps | dt (× expl) | e | excess | Δe | "
+              "area / volume drift | energy rises after the transient: records (largest) | wall s (other) |")
+        print("|" + "---|" * 11)
+        for case, r in rows.items():
             o = other[case]
-            line += (f" {r['e'] - o['e']:+.4f} | {r['tau'] - o['tau']:+.4f} | "
-                     f"{100 * (r['excess'] - o['excess']):+.2f} % | {o['wall']:.1f} | {o['stop']} ({o['t']:.3f}) |")
-        print(line)
+            print(f"| {case.replace('-n64', '').replace('-tau', ' ')} | {o['stop']} ({o['t']:.3f}), {o['steps']}, "
+                  f"{o['e']:.4f}, {100 * o['excess']:+.2f} %, {o['rises']} of {o['law']} | {r['stop']} ({r['t']:.3f}) | "
+                  f"{r['steps']} | {r['gain']:.0f} | {r['e']:.4f} | {100 * r['excess']:+.2f} % | {r['e'] - o['e']:+.4f} | "
+                  f"{100 * r['area']:+.2f} / {100 * r['volume']:+.2f} % | {r['rises']} of {r['law']} ({r['rise_max']:+.1e}) | "
+                  f"{r['wall']:.0f} ({o['wall']:.0f}) |")
+    else:
+        print("| case | class | stop | t | steps | dt (× expl) | dt·rate | e | τ | excess | area drift | vol drift | "
+              "energy rises | wall s | time_axis |")
+        print("|" + "---|" * 15)
+        for case, r in rows.items():
+            axis = "physical" if r["axis"] == "physical" else f"not (mobility {r['mob']:.3f})"
+            print(f"| {case.replace('-n64', '').replace('-tau', ' ')} | {r['cls']} | {r['stop']} | {r['t']:.4f} | "
+                  f"{r['steps']} | {r['dt']:.3g} ({r['gain']:.0f}) | {r['dtr']:.3f} | {r['e']:.4f} | {r['tau']:.4f} | "
+                  f"{100 * r['excess']:+.2f} % | {r['area']:+.2e} | {r['volume']:+.2e} | {r['rises']} of {r['law']} "
+                  f"({r['rise_max']:+.1e}) | {r['wall']:.1f} | {axis} |")
     tot = lambda rs, k: sum(r[k] for r in rs.values())  # noqa: E731
     print(f"\nsimulate jobs: wall {tot(rows, 'wall'):.0f} s, CPU {tot(rows, 'cpu'):.0f} s, "
           f"steps {tot(rows, 'steps')}; max |area drift| {max(abs(r['area']) for r in rows.values()):.2e}, "
           f"max |volume drift| {max(abs(r['volume']) for r in rows.values()):.2e}; "
+          f"{sum(r['stop'] in ('t_end', 'max_steps') for r in rows.values())} at the cap; "
           f"{sum(abs(r['excess']) < 0.01 for r in rows.values())} of {len(rows)} within 1 % of their branch; "
           f"time_axis physical: {sum(r['axis'] == 'physical' for r in rows.values())} of {len(rows)}")
     if other:
-        print(f"other: wall {tot(other, 'wall'):.0f} s, CPU {tot(other, 'cpu'):.0f} s, steps {tot(other, 'steps')}; "
+        print(f"other: wall {tot(other, 'wall'):.0f} s, CPU {tot(other, 'cpu'):.0f} s, steps {tot(other, 'steps')}, "
+              f"{sum(r['stop'] in ('t_end', 'max_steps') for r in other.values())} at the cap, "
+              f"{sum(abs(r['excess']) < 0.01 for r in other.values())} of {len(other)} within 1 %, max |area drift| "
+              f"{max(abs(r['area']) for r in other.values()):.2e}, max |volume drift| "
+              f"{max(abs(r['volume']) for r in other.values()):.2e}; "
               f"max |Δe| {max(abs(r['e'] - other[c]['e']) for c, r in rows.items()):.4f}, "
               f"max |Δexcess| {100 * max(abs(r['excess'] - other[c]['excess']) for c, r in rows.items()):.2f} %")
 
