@@ -122,6 +122,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("dir")
     ap.add_argument("--against", default=None)
+    ap.add_argument("--label", default="other", help="name of the --against sweep in the table")
     ap.add_argument("--baseline-md", default=None, help="markdown file holding a sweep table with rows "
                     "'| family tau | class | τ | e | error | d_max / d_rms | stop | t |' (docs/validation.md, "
                     "'The default sweep at 64³, session 8'): adds its e, error, stop, t and the differences")
@@ -152,8 +153,8 @@ def main(argv=None):
               f"within 1 % of the branch: {sum(abs(r['excess']) < 0.01 for r in rows.values())} of {len(rows)} "
               f"(base: {sum(abs(float(b['error'].replace('−', '-').rstrip(' %'))) < 1 for b in base.values())} of {len(base)})\n")
     if other:
-        print("| case | other: stop (t), steps, e, excess, rises | stop (t) | steps | dt (× expl) | e | excess | Δe | "
-              "area / volume drift | energy rises after the transient: records (largest) | wall s (other) |")
+        print(f"| case | {a.label}: stop (t), steps, e, excess, rises | stop (t) | steps | dt (× expl) | e | excess | Δe | "
+              f"area / volume drift | energy rises after the transient: records (largest) | wall s ({a.label}) |")
         print("|" + "---|" * 11)
         for case, r in rows.items():
             o = other[case]
@@ -180,7 +181,7 @@ def main(argv=None):
           f"{sum(abs(r['excess']) < 0.01 for r in rows.values())} of {len(rows)} within 1 % of their branch; "
           f"time_axis physical: {sum(r['axis'] == 'physical' for r in rows.values())} of {len(rows)}")
     if other:
-        print(f"other: wall {tot(other, 'wall'):.0f} s, CPU {tot(other, 'cpu'):.0f} s, steps {tot(other, 'steps')}, "
+        print(f"{a.label}: wall {tot(other, 'wall'):.0f} s, CPU {tot(other, 'cpu'):.0f} s, steps {tot(other, 'steps')}, "
               f"{sum(r['stop'] in ('t_end', 'max_steps') for r in other.values())} at the cap, "
               f"{sum(abs(r['excess']) < 0.01 for r in other.values())} of {len(other)} within 1 %, max |area drift| "
               f"{max(abs(r['area']) for r in other.values()):.2e}, max |volume drift| "
