@@ -5,9 +5,9 @@ Reads ``<dir>/results/sweep.nc`` (stop reason, t reached, final e and τ, ``ener
 against the branch of the case's own shape class, area and volume drift, ``time_axis``), each
 case's ``results/cases/<case>/run.nc`` (steps, median dt, its ratio to the explicit step
 dt_safety · the bending limit, the ``time_dt_shape_rate`` and ``time_shape_mobility``
-attributes) and ``results/benchmarks/simulate/<case>.tsv`` (the simulate job's wall and CPU
-seconds). Prints a markdown table; with ``--against DIR`` also the differences of e, τ and
-energy_excess (this sweep minus that one) and both sweeps' summed wall/CPU.
+attributes) and ``results/benchmarks/simulate/<case>.tsv`` (the simulate job's wall seconds;
+its ``cpu_time`` samples the process tree and undercounts, so it is not printed). Prints a markdown table; with ``--against DIR`` also the differences of e, τ and
+energy_excess (this sweep minus that one) and both sweeps' summed wall time.
 
 With ``--baseline-md docs/validation.md`` first a table against the default sweep recorded there
 (e, its error against the branch, stop, t), with the energy law after the transient of each
@@ -174,14 +174,14 @@ def main(argv=None):
                   f"{100 * r['excess']:+.2f} % | {r['area']:+.2e} | {r['volume']:+.2e} | {r['rises']} of {r['law']} "
                   f"({r['rise_max']:+.1e}) | {r['wall']:.1f} | {axis} |")
     tot = lambda rs, k: sum(r[k] for r in rs.values())  # noqa: E731
-    print(f"\nsimulate jobs: wall {tot(rows, 'wall'):.0f} s, CPU {tot(rows, 'cpu'):.0f} s, "
+    print(f"\nsimulate jobs: wall {tot(rows, 'wall'):.0f} s, "
           f"steps {tot(rows, 'steps')}; max |area drift| {max(abs(r['area']) for r in rows.values()):.2e}, "
           f"max |volume drift| {max(abs(r['volume']) for r in rows.values()):.2e}; "
           f"{sum(r['stop'] in ('t_end', 'max_steps') for r in rows.values())} at the cap; "
           f"{sum(abs(r['excess']) < 0.01 for r in rows.values())} of {len(rows)} within 1 % of their branch; "
           f"time_axis physical: {sum(r['axis'] == 'physical' for r in rows.values())} of {len(rows)}")
     if other:
-        print(f"{a.label}: wall {tot(other, 'wall'):.0f} s, CPU {tot(other, 'cpu'):.0f} s, steps {tot(other, 'steps')}, "
+        print(f"{a.label}: wall {tot(other, 'wall'):.0f} s, steps {tot(other, 'steps')}, "
               f"{sum(r['stop'] in ('t_end', 'max_steps') for r in other.values())} at the cap, "
               f"{sum(abs(r['excess']) < 0.01 for r in other.values())} of {len(other)} within 1 %, max |area drift| "
               f"{max(abs(r['area']) for r in other.values()):.2e}, max |volume drift| "
