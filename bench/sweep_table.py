@@ -81,7 +81,10 @@ def baseline_md(path: str | Path, section: str) -> dict:
     """{(family, τ target): {e, error, stop, t}} of the sweep table under the heading that
     contains ``section`` in a markdown file."""
     text = Path(path).read_text()
-    start = text.index(section)
+    heading = re.search(r"^#+ .*" + re.escape(section), text, re.MULTILINE)
+    if heading is None:
+        raise SystemExit(f"{path}: no heading contains {section!r} (--baseline-section)")
+    start = heading.start()
     out = {}
     for line in text[start:].splitlines()[1:]:
         if line.startswith("#"):
