@@ -1,0 +1,61 @@
+"""r0 and the stretch |∇φ|/r0 at the poles of a long run's checkpoint, stepped on with and without
+redistancing (issue 17: where the redistanced paper dumbbell piles up compression).
+
+Loads a checkpoint of ``bench/long_runs.py --case paper-dumbbell`` (64³, the default sweep's
+model: stabilised, gain 1000, κ = 1e6), sets the area constraint's reference area from the
+case's initial shape, and takes ``--steps`` steps with ``redistance_every`` = ``--k``. Every 10
+steps and right after each redistancing it prints, over the band cells (|φ| < 1.5Δx) with
+|z| > ``--pole`` (the two poles) the least stretch, the largest r0 and the range of |∇φ|, and the
+least stretch over the other band cells.
+
+    python bench/pole_stretch.py dumbbell.npz --k 25 --steps 150
+    python bench/pole_stretch.py dumbbell.npz --k 0 --steps 150
+"""
+import argparse
+
+import numba
+import numpy as np
+
+from vesiflow.grid import Grid
+from vesiflow.model import shapes, stepping
+from vesiflow.model.params import Params
+from vesiflow.runs import checkpoint
+
+ap = argparse.ArgumentParser()
+ap.add_argument("checkpoint"); ap.add_argument("--k", type=int, default=25)
+ap.add_argument("--steps", type=int, default=150); ap.add_argument("--pole", type=float, default=0.43)
+a = ap.parse_args()
+numba.set_num_threads(1)
+n = 64
+grid = Grid(n)
+state, _, _ = checkpoint.load(a.checkpoint)
+params = Params(t_end=4.5, time_stepping="stabilised", dt_gain=1000.0, area_constraint=1e6,
+                diagnostics_every=50, redistance_every=a.k)
+stepper = stepping.Stepper(grid, params, threads=1)
+stepper.initial_state(shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18))   # the reference area S0
+z = (np.arange(n) + 0.5) / n - 0.5
+pole = (np.abs(z) > a.pole)[None, None, :]
+
+
+def probe(s):
+    gn = np.sqrt(sum(c * c for c in np.gradient(s.phi, 1.0 / n)))
+    band = np.abs(s.phi) < 1.5 / n
+    at, rest = band & pole, band & ~pole
+    return ((gn[at] / s.r0[at]).min(), s.r0[at].max(), gn[at].min(), gn[at].max(),
+            (gn[rest] / s.r0[rest]).min())
+
+
+def line(s):
+    st, r0, g0, g1, rest = probe(s)
+    return (f"step {s.step} t {s.t:.5f} poles: least stretch {st:.4f}, largest r0 {r0:.4f}, |grad phi| "
+            f"{g0:.4f}..{g1:.4f} | elsewhere least stretch {rest:.4f} | redistancings "
+            f"{s.extras.get('redistance_count')}")
+
+
+print(f"k = {a.k}; from {a.checkpoint}")
+print(line(state))
+s = state
+for i in range(a.steps):
+    s = stepper.step(s, stepper.stable_dt(s))
+    if (i + 1) % 10 == 0 or (a.k and s.step % a.k in (0, 1)):
+        print(line(s), flush=True)
