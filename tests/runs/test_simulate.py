@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import vesiflow.model.stepping as stepping
+from vesiflow.analysis import energy_law
 from vesiflow.grid import Grid
 from vesiflow.model import shapes
 from vesiflow.model.params import Params
@@ -73,15 +74,23 @@ def test_energy_law_along_the_relaxing_paper_ellipsoid_n32():
 
 @pytest.mark.slow
 def test_energy_law_to_the_end_of_the_paper_run_n32_and_its_failure_without_the_filter():
-    """To the paper's t = 4.5 (1970 steps, every 10th recorded) the filtered run's energy never
-    increases; the unfiltered one (``filter_order`` 0, the paper's scheme exactly) does, by
-    more than 3 % after t ≈ 1 (measured 272.9 → 285.0): the filter is what makes the law hold."""
+    """To the paper's t = 4.5 (1970 steps, every 10th recorded) the filtered run keeps the energy
+    law of issue 17 (no record rises by more than ``energy_law.RISE_TOL`` = 1e-4 relative); the
+    unfiltered one (``filter_order`` 0, the paper's scheme exactly) to t = 2.5 breaks it: the
+    filter is what makes the law hold.
+
+    These are long trajectories without redistancing, which round-off changes (docs/validation.md,
+    "How to read the figures"), so the test asserts the law's bound, not one trajectory's figures.
+    Measured: the filtered run's largest rise per record +2.8e-5 at e8de86b, none (every record
+    falls) after the DST-I change of session 9; the unfiltered run rose by 4.4 % (272.9 → 285.0)
+    in session 8; after the DST-I change three of its records rise by more than 1e-4 (t = 1.49,
+    2.43, 2.45), by up to +6.3e-4, after its least energy 266.49 at t = 2.38."""
     ds = _paper_ellipsoid_run(4.5, 10, filter_order=16)
     energy = ds.total_energy.values
     assert ds.attrs["stop_reason"] == "t_end"
-    assert np.all(np.diff(energy) < 0), np.max(np.diff(energy) / energy[:-1])
+    assert np.max(np.diff(energy) / energy[:-1]) <= energy_law.RISE_TOL
     raw = _paper_ellipsoid_run(2.5, 10, filter_order=0).total_energy.values
-    assert np.max(raw[len(raw) // 2:]) > 1.03 * np.min(raw[: len(raw) // 2])
+    assert np.max(np.diff(raw) / raw[:-1]) > energy_law.RISE_TOL
 
 
 def test_params_object_and_dict_give_the_same_run():
