@@ -64,7 +64,7 @@ def test_energy_law_along_the_relaxing_paper_ellipsoid_n32():
     parameters, stabilised (gain 1000), 32³, recorded every 5 steps to t = 2.5 (1090 steps): the
     total energy E_c/Wc + E_e/We + (Re/2)∫|u|² never increases, with no tolerance (measured:
     377.3 → 267, every change < 0) with the filter (``filter_order``
-    16); without it the same run rises by 4.4 % between t = 1.2 and 2.1 (the slow test below)."""
+    16); without it the same run breaks the energy law (the slow test below)."""
     ds = _paper_ellipsoid_run(2.5, 5, filter_order=16)
     energy = ds.total_energy.values
     assert ds.attrs["stop_reason"] == "t_end" and len(energy) > 200
