@@ -6,7 +6,7 @@ model: stabilised, gain 1000, κ = 1e6), sets the area constraint's reference ar
 case's initial shape, and takes ``--steps`` steps with ``redistance_every`` = ``--k``. Every 10
 steps and right after each redistancing it prints, over the band cells (|φ| < 1.5Δx) with
 |z| > ``--pole`` (the two poles) the least stretch, the largest r0 and the range of |∇φ|, and the
-least stretch over the other band cells.
+least stretch over the other band cells, and max abs(u) and dt of the step.
 
     python bench/pole_stretch.py dumbbell.npz --k 25 --steps 150
     python bench/pole_stretch.py dumbbell.npz --k 0 --steps 150
@@ -49,7 +49,8 @@ def line(s):
     st, r0, g0, g1, rest = probe(s)
     return (f"step {s.step} t {s.t:.5f} poles: least stretch {st:.4f}, largest r0 {r0:.4f}, |grad phi| "
             f"{g0:.4f}..{g1:.4f} | elsewhere least stretch {rest:.4f} | redistancings "
-            f"{s.extras.get('redistance_count')}")
+            f"{s.extras.get('redistance_count')} | max|u| {max(float(np.abs(c).max()) for c in s.u):.4g}"
+            f"{'' if stepper.last_dt is None else f', dt {stepper.last_dt:.3g}'}")
 
 
 print(f"k = {a.k}; from {a.checkpoint}")
