@@ -1,7 +1,7 @@
 """r0 and the stretch |∇φ|/r0 at the poles of a long run's checkpoint, stepped on with and without
 redistancing (issue 17: where the redistanced paper dumbbell piles up compression).
 
-Loads a checkpoint of ``bench/long_runs.py --case paper-dumbbell`` (64³, the default sweep's
+Loads a checkpoint of ``bench/long_runs.py --case paper-dumbbell`` (or ``--case paper-ellipsoid``; 64³, the default sweep's
 model: stabilised, gain 1000, κ = 1e6), sets the area constraint's reference area from the
 case's initial shape, and takes ``--steps`` steps with ``redistance_every`` = ``--k``. Every 10
 steps and right after each redistancing it prints, over the band cells (|φ| < 1.5Δx) with
@@ -24,6 +24,8 @@ from vesiflow.runs import checkpoint
 ap = argparse.ArgumentParser()
 ap.add_argument("checkpoint"); ap.add_argument("--k", type=int, default=25)
 ap.add_argument("--steps", type=int, default=150); ap.add_argument("--pole", type=float, default=0.43)
+ap.add_argument("--case", choices=("paper-dumbbell", "paper-ellipsoid"), default="paper-dumbbell",
+                help="the run's case (its initial shape gives the reference area S0)")
 a = ap.parse_args()
 numba.set_num_threads(1)
 n = 64
@@ -32,7 +34,9 @@ state, _, _ = checkpoint.load(a.checkpoint)
 params = Params(t_end=4.5, time_stepping="stabilised", dt_gain=1000.0, area_constraint=1e6,
                 diagnostics_every=50, redistance_every=a.k)
 stepper = stepping.Stepper(grid, params, threads=1)
-stepper.initial_state(shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18))   # the reference area S0
+phi0 = (shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18) if a.case == "paper-dumbbell"
+        else shapes.ellipsoid(grid, 0.35, 0.35, 0.1))
+stepper.initial_state(phi0)   # the reference area S0
 z = (np.arange(n) + 0.5) / n - 0.5
 pole = (np.abs(z) > a.pole)[None, None, :]
 

@@ -1,0 +1,36 @@
+"""max abs(u) of every step around the redistancings of a long run's start (issue 17): the paper's
+ellipsoid or dumbbell at 64³ with the default sweep's model (stabilised, gain 1000, κ = 1e6),
+redistanced every 25 steps, recorded every step; prints the last 60 steps of ``STEPS`` and marks
+the steps right after a redistancing (the long runs record every 50 steps, each right after a
+redistancing, so they never see those steps).
+
+    python bench/redistance_kick.py ellipsoid 400
+    python bench/redistance_kick.py dumbbell 400
+"""
+import sys
+
+import numba
+import numpy as np
+
+from vesiflow.grid import Grid
+from vesiflow.model import shapes
+from vesiflow.model.params import Params
+from vesiflow.runs.simulate import simulate
+
+if len(sys.argv) != 3 or sys.argv[1] not in ("ellipsoid", "dumbbell"):
+    raise SystemExit("usage: python bench/redistance_kick.py ellipsoid|dumbbell STEPS")
+case, steps = sys.argv[1], int(sys.argv[2])
+numba.set_num_threads(1)
+grid = Grid(64)
+phi = (shapes.ellipsoid(grid, 0.35, 0.35, 0.1) if case == "ellipsoid"
+       else shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18))
+params = Params(t_end=10.0, max_steps=steps, time_stepping="stabilised", dt_gain=1000.0,
+                area_constraint=1e6, diagnostics_every=1, redistance_every=25)
+ds = simulate(phi, grid, params, threads=1)
+u, step = ds.max_velocity.values, ds.step.values
+print("step  t  max|u|")
+for k in range(max(0, steps - 60), steps + 1):
+    i = np.flatnonzero(step == k)
+    if i.size:
+        mark = "  <- the step after a redistancing" if k % params.redistance_every == 1 else ""
+        print(f"{k} {float(ds.time[i[0]]):.4f} {u[i[0]]:.4g}{mark}")
