@@ -1,7 +1,7 @@
 """Cost of one step of the default sweep's model (stepping.Stepper.step), its breakdown and the FFT floor.
 
 The model is the default sweep's: the ``model`` section of ``config/config.yaml`` (``--config``)
-with the keys of its ``run`` section that set the step (``dt_gain`` …: :data:`RUN_STEP_KEYS`)
+and its ``run`` section, merged as the workflow merges them for a case (``dt_gain`` 1000 …),
 read into ``Params`` (scheme, area constraint, parameters, step); ``--scheme``, ``--kappa`` and
 ``--dt-gain`` override it. Shape (``--shape``): the paper's ellipsoid (a = b = 0.35, c = 0.1,
 τ ≈ 0.6) scaled to the box, or a sweep case (``prolate:0.9``); dt from the stability limits at
@@ -60,18 +60,14 @@ from vesiflow.runs import diagnostics  # noqa: E402
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
-#: the keys of the workflow config's ``run`` section that set the step (the rest say how far a
-#: run goes and what it writes); ``dt_gain`` 1000 is the default sweep's, ``Params``' default 100
-RUN_STEP_KEYS = ("dt", "dt_gain", "dt_safety", "time_accuracy")
-
-
 def sweep_config(path=CONFIG) -> tuple[dict, int]:
-    """The ``model`` section of the workflow config with the step's keys of its ``run`` section
-    (:data:`RUN_STEP_KEYS`), and its ``run.diagnostics_every``."""
+    """The solver parameters of the workflow config, its ``model`` and ``run`` sections merged
+    as the workflow merges them for a case (``workflow/rules/common.smk``; ``run.dt_gain`` 1000
+    is the default sweep's step, ``Params``' default is 100), and its ``run.diagnostics_every``."""
     cfg = yaml.safe_load(Path(path).read_text())
     run = cfg.get("run", {})
     every = run.get("diagnostics_every", Params().diagnostics_every)
-    return {**cfg.get("model", {}), **{k: run[k] for k in RUN_STEP_KEYS if k in run}}, int(every)
+    return {**cfg.get("model", {}), **run}, int(every)
 
 
 #: the clock of every timing here (and of the Stepper's breakdown): see --clock
