@@ -166,7 +166,6 @@ WARN_CURVATURE_CELLS = 3.0
 
 _METHODS = ("exact", "fmm")
 _FAMILIES = ("oblate", "prolate", "dumbbell", "discocyte", "stomatocyte")
-#: The families that revolve a reference branch's equilibrium profile.
 #: the families that revolve a reference branch's equilibrium profile (and may start perturbed)
 REVOLVED = tuple(_revolved.BRANCH)
 

@@ -852,6 +852,7 @@ class FluidSolver:
         self._view = []
         self._eig = []
         self._rfft = {}
+        dst1_work = []
         for a, shape in enumerate(self.face_shapes):
             buf = pyfftw.empty_aligned(shape, dtype=np.float64)
             view = buf[_sl(a, _INNER)]
@@ -860,6 +861,7 @@ class FluidSolver:
                 inv = ["FFTW_RODFT00" if b == a else "FFTW_RODFT01" for b in range(3)]
                 self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, (0, 1, 2), fwd)
                 self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, (0, 1, 2), inv)
+                dst1_work.append(None)
             else:
                 # the DST-II pair over the two tangential axes by FFTW, the DST-I along the
                 # component's own axis by a real DFT of n points (vesiflow.numerics._dst1); the
@@ -874,6 +876,7 @@ class FluidSolver:
                     key = f"dst1_r2c_{len(self._rfft)}"
                     self._rfft[rshape] = (r, c, self._plan(key, r, c, (1,), "FFTW_FORWARD"))
                     r[...] = 0.0
+                dst1_work.append((_dst1.transform_view(buf, a), *self._rfft[rshape], _dst1.weights(n[a])))
             buf[...] = 0.0
             self._buf.append(buf)
             self._view.append(view)
@@ -882,9 +885,7 @@ class FluidSolver:
         self._offsets = tuple(tuple(int(b == a) for b in range(3)) for a in range(3))
         #: per component on the real-DFT path: the buffer's DST-I view, the r2c buffers and plan,
         #: the weights (None for a component on FFTW's 3-D plan)
-        self._dst1_work = tuple(
-            (_dst1.transform_view(self._buf[a], a), *self._rfft[_dst1.work_shapes(self.face_shapes[a], a)[0]],
-             _dst1.weights(n[a])) if self._rfft_axes[a] else None for a in range(3))
+        self._dst1_work = tuple(dst1_work)
         self._pbuf = pyfftw.empty_aligned(self.shape, dtype=np.float64)
         self._plan("poisson_fwd", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT10"] * 3)
         self._plan("poisson_inv", self._pbuf, self._pbuf, (0, 1, 2), ["FFTW_REDFT01"] * 3)
