@@ -70,9 +70,9 @@ def initial(case, grid, phi0=None, family=None):
     if case == "prolate":
         return shapes.prolate(grid, 0.9, R0=0.2)
     if case == "paper-ellipsoid":
-        return shapes.ellipsoid(grid, 0.35, 0.35, 0.1)
+        return shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
     if case == "paper-dumbbell":
-        return shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18)
+        return shapes.dumbbell(grid, **shapes.PAPER_DUMBBELL)
     if case == "sweep":
         if family is None:
             raise SystemExit("--case sweep needs --family NAME --tau T (and --r0 R0, default 0.2)")

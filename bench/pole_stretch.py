@@ -34,8 +34,8 @@ state, _, _ = checkpoint.load(a.checkpoint)
 params = Params(t_end=4.5, time_stepping="stabilised", dt_gain=1000.0, area_constraint=1e6,
                 diagnostics_every=50, redistance_every=a.k)
 stepper = stepping.Stepper(grid, params, threads=1)
-phi0 = (shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18) if a.case == "paper-dumbbell"
-        else shapes.ellipsoid(grid, 0.35, 0.35, 0.1))
+phi0 = (shapes.dumbbell(grid, **shapes.PAPER_DUMBBELL) if a.case == "paper-dumbbell"
+        else shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID))
 stepper.initial_state(phi0)   # the reference area S0
 z = (np.arange(n) + 0.5) / n - 0.5
 pole = (np.abs(z) > a.pole)[None, None, :]

@@ -22,8 +22,8 @@ if len(sys.argv) != 3 or sys.argv[1] not in ("ellipsoid", "dumbbell"):
 case, steps = sys.argv[1], int(sys.argv[2])
 numba.set_num_threads(1)
 grid = Grid(64)
-phi = (shapes.ellipsoid(grid, 0.35, 0.35, 0.1) if case == "ellipsoid"
-       else shapes.dumbbell(grid, alpha=0.22, w=0.13, r=0.18))
+phi = (shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID) if case == "ellipsoid"
+       else shapes.dumbbell(grid, **shapes.PAPER_DUMBBELL))
 params = Params(t_end=10.0, max_steps=steps, time_stepping="stabilised", dt_gain=1000.0,
                 area_constraint=1e6, diagnostics_every=1, redistance_every=25)
 ds = simulate(phi, grid, params, threads=1)
