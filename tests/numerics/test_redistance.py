@@ -68,16 +68,19 @@ def _band_error(n, kind):
     return float(np.abs(d - exact)[band].max()), residual
 
 
-@pytest.mark.parametrize("kind, bound32", [("sphere", 1e-4), ("ellipsoid", 1.2e-4)])
+@pytest.mark.parametrize("kind, bound32", [("sphere", 2.5e-6), ("ellipsoid", 1.1e-4)])
 def test_distance_of_a_distorted_shape_converges_at_high_order(kind, bound32):
-    """Band error (|exact| < 3Δx), measured: sphere 2.2e-3 / 7.6e-5 at 16³ / 32³ (rate 4.9;
-    5.3e-7 at 64³), ellipsoid 2.3e-3 / 8.3e-5 (rate 4.8). The rate must exceed
-    4 (the quintic spline's zero set converges at 5–6); the 32³ bound is the measured value
-    with 30 % margin."""
-    e16, _ = _band_error(16, kind)
+    """Band error (|exact| < 3Δx), measured at 32³ / 64³: sphere 1.8e-6 / 2.4e-9 (rate 9.6),
+    ellipsoid 8.2e-5 / 1.7e-6 (rate 5.6; its 0.16 semi-axis is 5 cells at 32³). The rate must
+    exceed 4.5 (the quintic spline's zero set converges at 5–6); the 32³ bounds are the
+    measured values with 30 % margin. (16³ is pre-asymptotic for the ellipsoid, 5.1 cells
+    across: 9.9e-4. Before the spline's wall extension the sphere, 6.4 cells from the walls at
+    32³, read 7.6e-5 there: the walls' ringing.)"""
     e32, residual = _band_error(32, kind)
-    assert math.log2(e16 / e32) > 4.0, (e16, e32)
+    e64, _ = _band_error(64, kind)
+    assert math.log2(e32 / e64) > 4.5, (e32, e64)
     assert e32 < bound32
+    assert residual < 1e-8
 
 
 def test_no_cell_changes_sign_and_the_far_field_is_clamped():
@@ -147,6 +150,30 @@ def test_an_exact_distance_is_left_nearly_alone():
     assert np.abs(out.phi - phi)[band].max() < 0.01 * grid.dx
     assert out.shift_max < 0.01
     assert np.abs(out.r0[band] - 1).max() < 0.005
+
+
+@pytest.mark.parametrize("gap", [2.5, 3.5])
+def test_a_surface_near_a_wall_keeps_its_distance(gap):
+    """The exact distance of a sphere (R = 0.25, 32³) whose surface passes ``gap`` cells from a
+    wall: redistancing changes φ on the 4-cell band by at most twice what it changes for the
+    same sphere in the middle of the box (measured 8.3e-5 Δx in both places). With the spline
+    fitted to φ mirrored at the walls, the distance's slope kink there rang back to the
+    membrane: 2.9e-2 Δx (gap 2.5) and 1.2e-2 Δx (gap 3.5), the zero set moved as much
+    (redistance.spline_coefficients extends φ past the walls instead)."""
+    grid = Grid(32)
+    x, y, z = grid.mesh()
+
+    def change(cz):
+        exact = np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2 + (z - cz) ** 2) - 0.25
+        out = redistance.redistance(exact, grid, keep_volume=False)
+        band = np.abs(exact) < 4 * grid.dx
+        return float(np.abs(out.phi - exact)[band].max()) / grid.dx, out.shift_max
+
+    middle, middle_shift = change(0.5)
+    near, near_shift = change(1.0 - 0.25 - gap * grid.dx)
+    assert middle < 2e-4
+    assert near < 2 * middle
+    assert near_shift < 2 * max(middle_shift, 1e-5)
 
 
 def test_bad_input_is_refused():

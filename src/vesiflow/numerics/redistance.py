@@ -27,7 +27,7 @@ factor is applied where |φ̃| < ``stretch_cells`` Δx (6 cells: the delta band 
 |∇φ| is the centred gradient of :mod:`vesiflow.numerics._stencils`, the forces' stencil.
 
 How. :func:`signed_distance`: φ is interpolated by its quintic B-spline
-(:func:`scipy.ndimage.spline_filter`, mirror boundaries), and each cell within
+(:func:`spline_coefficients`), and each cell within
 ``band_cells`` + 1 cells of a sign change of φ (so every cell within ``band_cells`` of the
 zero set) gets its closest point y on the spline's zero set
 by Newton's method on y − x + λ∇f(y) = 0, f(y) = 0 with the spline's exact gradient and
@@ -35,6 +35,15 @@ Hessian (Numba, :mod:`vesiflow.numerics._redistance_kernels`; the damped iterati
 2001 where Newton fails). The distance is sign(φ(x))|x − y|, clamped to ±``band_cells`` Δx;
 farther cells get ±``band_cells`` Δx. The spline interpolates φ at the cell centres, so no cell
 changes sign.
+
+The walls. The spline's coefficients are global: a kink in the data rings back through them,
+decaying by about 0.43 per cell. Mirroring φ at a wall puts a slope kink there (a distance
+function meets the wall with slope ±1), and a surface 3.5 cells from a wall got its distance
+wrong by 1.2e-2 Δx (2.9e-2 Δx at 2.5 cells), its zero set moved as much, and a second
+redistancing moved it again: the redistanced paper dumbbell, whose poles lie 3.9 cells from the
+walls, had its zero set moved by up to 0.013 cells there at every redistancing. φ is therefore
+extended ``_PAD`` = 8 cells past each wall by its odd reflection, which continues value and
+slope, and the spline is fitted to the extension (its own mirror ends ring 8 cells further out).
 
 A cell near a critical point of φ (the middle of a thin sheet, where ∇φ nearly vanishes) would
 be projected far along the zero set; such cells, and any whose closest point lands farther than
@@ -76,10 +85,12 @@ from scipy import ndimage
 from vesiflow.grid import Grid
 from vesiflow.numerics import _redistance_kernels, _stencils, mesh, regularization
 
-__all__ = ["Redistanced", "keep_weight", "medial_cells", "redistance", "signed_distance", "stretch_factor",
-           "zero_set_shift"]
+__all__ = ["Redistanced", "keep_weight", "medial_cells", "redistance", "signed_distance", "spline_coefficients",
+           "stretch_factor", "zero_set_shift"]
 
 _SPLINE_ORDER = 5
+#: cells by which φ is extended past the walls before the spline fit (:func:`spline_coefficients`)
+_PAD = 8
 _MAX_ITERATIONS = 20
 _FALLBACK_ITERATIONS = 60
 #: thin-sheet safeguard (module docstring): a kink is an angle above this between the normals at
@@ -124,6 +135,16 @@ def _near_cells(phi: np.ndarray, cells: float) -> np.ndarray:
     return ndimage.distance_transform_edt(~change) <= cells
 
 
+def spline_coefficients(phi: np.ndarray) -> np.ndarray:
+    """The quintic B-spline coefficients of ``phi`` (shape ``phi.shape`` + 2 ``_PAD`` per axis):
+    φ extended by ``_PAD`` cells past each wall by its odd reflection about the last cell centre
+    (φ(−i) = 2φ(0) − φ(i): value and slope continue), then :func:`scipy.ndimage.spline_filter`
+    with mirror boundaries at the ends of the extension. Index i of the grid is index i + ``_PAD``
+    of the coefficients (:func:`vesiflow.numerics._redistance_kernels.evaluate`)."""
+    padded = np.pad(phi, _PAD, mode="reflect", reflect_type="odd")
+    return np.ascontiguousarray(ndimage.spline_filter(padded, order=_SPLINE_ORDER, mode="mirror"))
+
+
 def _closest(phi, grid, band_cells, iterations):
     """The closest-point pass of :func:`signed_distance`: ``(d, idx, points, coef, residual,
     fallbacks)`` with the computed cells ``idx`` (a tuple of index arrays, None when φ has no
@@ -136,7 +157,7 @@ def _closest(phi, grid, band_cells, iterations):
         return far, None, None, None, 0.0, 0
     reach, nearest = ndimage.distance_transform_edt(~change, return_indices=True)
     idx = np.nonzero(reach <= band_cells + 1.0)
-    coef = np.ascontiguousarray(ndimage.spline_filter(phi, order=_SPLINE_ORDER, mode="mirror"))
+    coef = spline_coefficients(phi)
     cells = np.stack(idx).astype(np.int64)
     reach = reach[idx]
     gi = g[(slice(None),) + idx] * h                           # ∇φ in index units
@@ -150,16 +171,17 @@ def _closest(phi, grid, band_cells, iterations):
     jump = np.sqrt(np.einsum("im,im->m", start - cells, start - cells))
     start = np.where(jump > reach + 2.0, start_near, start)
     points, residual, fell_back = _redistance_kernels.closest_points(
-        coef, cells, np.ascontiguousarray(start), int(iterations), _FALLBACK_ITERATIONS)
+        coef, cells + _PAD, np.ascontiguousarray(start + _PAD), int(iterations), _FALLBACK_ITERATIONS)
+    points -= _PAD
     # The zero set is within a cell of the nearest sign-change cell: a closest point farther than
     # that was the wrong stationary point; redo those cells from the nearest sign-change cell.
     dist = np.sqrt(np.einsum("im,im->m", points - cells, points - cells))
     wrong = dist > reach + 1.5
     if wrong.any():
         redo, res2, fb2 = _redistance_kernels.closest_points(
-            coef, np.ascontiguousarray(cells[:, wrong]), np.ascontiguousarray(start_near[:, wrong]),
+            coef, np.ascontiguousarray(cells[:, wrong] + _PAD), np.ascontiguousarray(start_near[:, wrong] + _PAD),
             int(iterations), _FALLBACK_ITERATIONS)
-        points[:, wrong], residual[wrong], fell_back[wrong] = redo, res2, fb2
+        points[:, wrong], residual[wrong], fell_back[wrong] = redo - _PAD, res2, fb2
     dist = np.sqrt(np.einsum("im,im->m", points - cells, points - cells)) * h
     d = far
     d[idx] = np.where(phi[idx] < 0, -1.0, 1.0) * np.minimum(dist, band_cells * h)
@@ -188,11 +210,12 @@ def medial_cells(shape: tuple, idx: tuple, points: np.ndarray, coef: np.ndarray,
     radius R the angle between neighbours is about Δx/(R − d): only a cell within about a cell
     of the centre of curvature is flagged. Only cells with ``depth`` (|d|, cells, shape ``shape``)
     below ``depth_cells`` take part: a deeper kink is outside the force stencils of the delta
-    band. Normals: the spline's gradient at the closest point."""
+    band. Normals: the spline's gradient at the closest point (``coef`` of
+    :func:`spline_coefficients`, ``points`` ``(3, m)`` in the grid's index coordinates)."""
     flagged = np.zeros(shape, dtype=bool)
     if idx is None:
         return flagged
-    grad = _redistance_kernels.evaluate(coef, np.ascontiguousarray(points))[1:4]
+    grad = _redistance_kernels.evaluate(coef, np.ascontiguousarray(points + _PAD))[1:4]
     normal = np.full((3,) + tuple(shape), np.nan)
     normal[(slice(None),) + idx] = grad / np.maximum(np.sqrt(np.einsum("im,im->m", grad, grad)), 1e-30)
     normal[:, depth >= depth_cells] = np.nan
