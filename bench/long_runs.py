@@ -46,6 +46,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from _paper_runs import PAPER_CASES, paper_shape  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
 from vesiflow.model import shapes  # noqa: E402
 from vesiflow.model.params import Params  # noqa: E402
@@ -69,10 +70,8 @@ def initial(case, grid, phi0=None, family=None):
         return phi
     if case == "prolate":
         return shapes.prolate(grid, 0.9, R0=0.2)
-    if case == "paper-ellipsoid":
-        return shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
-    if case == "paper-dumbbell":
-        return shapes.dumbbell(grid, **shapes.PAPER_DUMBBELL)
+    if case in PAPER_CASES:
+        return paper_shape(case, grid)
     if case == "sweep":
         if family is None:
             raise SystemExit("--case sweep needs --family NAME --tau T (and --r0 R0, default 0.2)")

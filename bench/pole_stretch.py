@@ -16,27 +16,22 @@ import argparse
 import numba
 import numpy as np
 
+from _paper_runs import PAPER_CASES, stepper_for, sweep_model
 from vesiflow.grid import Grid
-from vesiflow.model import shapes, stepping
-from vesiflow.model.params import Params
 from vesiflow.runs import checkpoint
 
 ap = argparse.ArgumentParser()
 ap.add_argument("checkpoint"); ap.add_argument("--k", type=int, default=25)
 ap.add_argument("--steps", type=int, default=150); ap.add_argument("--pole", type=float, default=0.43)
-ap.add_argument("--case", choices=("paper-dumbbell", "paper-ellipsoid"), default="paper-dumbbell",
+ap.add_argument("--case", choices=PAPER_CASES, default="paper-dumbbell",
                 help="the run's case (its initial shape gives the reference area S0)")
 a = ap.parse_args()
 numba.set_num_threads(1)
 n = 64
 grid = Grid(n)
 state, _, _ = checkpoint.load(a.checkpoint)
-params = Params(t_end=4.5, time_stepping="stabilised", dt_gain=1000.0, area_constraint=1e6,
-                diagnostics_every=50, redistance_every=a.k)
-stepper = stepping.Stepper(grid, params, threads=1)
-phi0 = (shapes.dumbbell(grid, **shapes.PAPER_DUMBBELL) if a.case == "paper-dumbbell"
-        else shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID))
-stepper.initial_state(phi0)   # the reference area S0
+params = sweep_model(t_end=4.5, diagnostics_every=50, redistance_every=a.k)
+stepper = stepper_for(a.case, grid, params)
 z = (np.arange(n) + 0.5) / n - 0.5
 pole = (np.abs(z) > a.pole)[None, None, :]
 

@@ -12,9 +12,8 @@ import sys
 import numba
 import numpy as np
 
+from _paper_runs import paper_shape, sweep_model
 from vesiflow.grid import Grid
-from vesiflow.model import shapes
-from vesiflow.model.params import Params
 from vesiflow.runs.simulate import simulate
 
 if len(sys.argv) != 3 or sys.argv[1] not in ("ellipsoid", "dumbbell"):
@@ -22,10 +21,8 @@ if len(sys.argv) != 3 or sys.argv[1] not in ("ellipsoid", "dumbbell"):
 case, steps = sys.argv[1], int(sys.argv[2])
 numba.set_num_threads(1)
 grid = Grid(64)
-phi = (shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID) if case == "ellipsoid"
-       else shapes.dumbbell(grid, **shapes.PAPER_DUMBBELL))
-params = Params(t_end=10.0, max_steps=steps, time_stepping="stabilised", dt_gain=1000.0,
-                area_constraint=1e6, diagnostics_every=1, redistance_every=25)
+phi = paper_shape("paper-" + case, grid)
+params = sweep_model(max_steps=steps, diagnostics_every=1, redistance_every=25)
 ds = simulate(phi, grid, params, threads=1)
 u, step = ds.max_velocity.values, ds.step.values
 print("step  t  max|u|")
