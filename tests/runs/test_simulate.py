@@ -36,6 +36,27 @@ def test_dataset_layout_and_max_steps():
     np.testing.assert_allclose(ds.phi.values[0], _prolate(16).astype(np.float32))
 
 
+def test_max_velocity_steps_is_the_largest_flow_since_the_previous_record():
+    """``max_velocity_steps`` of a row is the largest max |u| over the steps since the previous
+    row: the same run recorded every step gives the window maxima of its ``max_velocity``
+    exactly (the records do not change the trajectory). Redistanced every 3 steps, recorded at
+    every 3rd step, the records fall right after each redistancing, and the kicks of the steps
+    after it appear only in ``max_velocity_steps``."""
+    grid = Grid(16)
+    run = {"time_stepping": "stabilised", "area_constraint": 1e6, "redistance_every": 3, "t_end": 1.0,
+           "max_steps": 12}
+    coarse = simulate(_prolate(16), grid, {**run, "diagnostics_every": 3}, threads=1)
+    fine = simulate(_prolate(16), grid, {**run, "diagnostics_every": 1}, threads=1)
+    np.testing.assert_array_equal(coarse.step.values, [0, 3, 6, 9, 12])
+    u = fine.max_velocity.values
+    np.testing.assert_allclose(coarse.max_velocity.values, u[::3], rtol=1e-12, atol=0)
+    windows = [u[0]] + [u[k - 2:k + 1].max() for k in (3, 6, 9, 12)]
+    np.testing.assert_allclose(coarse.max_velocity_steps.values, windows, rtol=1e-12, atol=0)
+    assert np.all(coarse.max_velocity_steps.values >= coarse.max_velocity.values)
+    assert np.any(coarse.max_velocity_steps.values[1:] > coarse.max_velocity.values[1:])
+    np.testing.assert_array_equal(fine.max_velocity_steps.values, fine.max_velocity.values)
+
+
 def test_mesh_diagnostics_and_drifts():
     """The marching-cubes area, volume and τ are recorded beside the regularised ones: they agree
     on the initial (distance-function) shape to the chord bias of :mod:`vesiflow.numerics.mesh`, and the

@@ -97,6 +97,7 @@ def measure(stepper, state, dt: float, reference: dict | None = None, thickness:
         "area_drift_mesh": s_mesh / ref["area_mesh"] - 1.0 if ref["area_mesh"] > 0 else np.nan,
         "volume_drift_mesh": v_mesh / ref["volume_mesh"] - 1.0 if ref["volume_mesh"] > 0 else np.nan,
         "max_velocity": max_velocity,
+        "max_velocity_steps": max_velocity,
         "max_divergence": max_divergence,
         "min_stretch": float(stretch[band].min()) if band.any() else np.nan,
         "max_stretch": float(stretch[band].max()) if band.any() else np.nan,

@@ -84,6 +84,7 @@ class DiagnosticsRecorder(Observer):
         self.rows: list[dict] = []
         self.reference: dict | None = None
         self.live_path = live_path
+        self._steps_speed = 0.0   # the largest max |u| of the steps since the last record
 
     def _write_live(self, row: dict, rewrite: bool = False) -> None:
         """Append the row to the tab-separated live file, flushed and synced, so that a long
@@ -130,6 +131,8 @@ class DiagnosticsRecorder(Observer):
             return
         thickness = last or len(self.rows) % diagnostics.THICKNESS_EVERY == 0 or self._near_pinch()
         row = diagnostics.measure(stepper, state, dt, self.reference, thickness=thickness)
+        row["max_velocity_steps"] = max(self._steps_speed, row["max_velocity"])
+        self._steps_speed = 0.0
         if self.reference is None or len(self.reference) < len(diagnostics.DRIFT_REFERENCE):
             # the first row's values (those an older checkpoint lacks, from the first row after it)
             self.reference = {**{k: row[k] for k in diagnostics.DRIFT_REFERENCE}, **(self.reference or {})}
@@ -155,6 +158,8 @@ class DiagnosticsRecorder(Observer):
 
     def observe(self, stepper, state, dt):
         self._last_dt = dt
+        if stepper.last_speed is not None and stepper.last_speed > self._steps_speed:
+            self._steps_speed = stepper.last_speed
         if state.step % self.every == 0:
             self._record(stepper, state, dt)
 

@@ -27,6 +27,9 @@ VARIABLES = {
     "area_drift_mesh": ("relative change since t = 0 of the marching-cubes area", "1"),
     "volume_drift_mesh": ("relative change since t = 0 of the marching-cubes volume", "1"),
     "max_velocity": ("maximum face velocity magnitude", "1"),
+    "max_velocity_steps": ("largest maximum face velocity magnitude over the steps since the previous record, "
+                           "this one's included (a step right after a redistancing can carry more flow than the "
+                           "records show)", "1"),
     "max_divergence": ("maximum |div u| of the MAC velocity", "1"),
     "min_stretch": ("minimum |grad phi| / r0 on the membrane band", "1"),
     "max_stretch": ("maximum |grad phi| / r0 on the membrane band", "1"),
