@@ -106,6 +106,15 @@ def summarise(df: pd.DataFrame, label: str = "") -> None:
                                                               f"{rise_rec.max() if rise_rec.size else 0:+.2e}"),
         ("max abs(u) after t = 0.5 (max, end)", f"{u_late.max():.3e}, {u_late[-1]:.3e}" if u_late.size else "n/a"),
         ("max abs(u) below 1e-2 at every record from t =", _below_from(t, df["max_velocity"].to_numpy(), 1e-2)),
+    ]
+    if "max_velocity_steps" in df:      # every step's flow, the steps after a redistancing included
+        steps = df["max_velocity_steps"].to_numpy()
+        rows += [
+            ("max abs(u) of every step after t = 0.5 (max, last window)",
+             f"{steps[late].max():.3e}, {steps[-1]:.3e}" if late.any() else "n/a"),
+            ("max abs(u) of every step below 1e-2 from t =", _below_from(t, steps, 1e-2)),
+        ]
+    rows += [
         ("max abs(area drift), abs(volume drift) from t = 0.5, regularised / mesh",
          f"{np.abs(df['area_drift'][late]).max():.3e} / {np.abs(df['area_drift_mesh'][late]).max():.3e}, "
          f"{np.abs(df['volume_drift'][late]).max():.3e} / {np.abs(df['volume_drift_mesh'][late]).max():.3e}"
