@@ -1,6 +1,7 @@
 """The explicit coupled step: band-box force evaluation, dt limits, energy law, area
 constraint, a sphere at rest (tiny grids; the long runs are marked slow)."""
 
+import dataclasses
 import math
 import warnings
 
@@ -10,7 +11,7 @@ import pytest
 from vesiflow.grid import Grid
 from vesiflow.model import shapes, stepping
 from vesiflow.model.params import Params
-from vesiflow.numerics import regularization
+from vesiflow.numerics import redistance, regularization
 from vesiflow.runs import diagnostics
 from vesiflow.runs.simulate import simulate
 
@@ -416,3 +417,40 @@ def test_redistancing_in_the_step_keeps_the_energies_and_counts():
     assert abs(e_after["elastic"] / e_before["elastic"] - 1) < 2e-3
     assert abs(e_after["bending"] / e_before["bending"] - 1) < 1e-2
     assert abs(after.area_estimate() / a_before - 1) < 1e-3
+
+
+def test_redistance_tolerance_redistances_only_a_distorted_band():
+    """``redistance_tolerance``: the first check redistances and records the band's distortion
+    of φ̃ as the floor; a later check redistances only when the distortion has grown past the
+    floor by more than the tolerance. A relaxing 24³ prolate checked every 2 steps for 10 steps:
+    without a tolerance 5 redistancings; with a tolerance of 1 (no 10-step relaxation distorts
+    |∇φ| by 100 %) only the first; with the same tolerance, φ stretched by 3 about its zero set
+    after the first (|∇φ| 3 on the band; r0 too, so the stretch is kept) is redistanced at
+    the next check."""
+    grid = Grid(24)
+
+    def run(tol, stretch_after=None):
+        params = Params(time_stepping="stabilised", area_constraint=1e6, redistance_every=2,
+                        redistance_tolerance=tol)
+        stepper = stepping.Stepper(grid, params, threads=1)
+        state = stepper.initial_state(_prolate(24))
+        counts = []
+        for k in range(10):
+            state = stepper.step(state, stepper.stable_dt(state))
+            if k == 1:     # the first redistancing: its floor is the band distortion of φ̃
+                first = (state.extras.get("redistance_floor"), redistance.band_distortion(state.phi, grid))
+            if k == stretch_after:
+                state = dataclasses.replace(state, phi=3.0 * state.phi, r0=3.0 * state.r0)
+            counts.append(int(state.extras.get("redistance_count", 0)))
+        return counts, state, first
+
+    always, state, first = run(None)
+    assert always == [0, 1, 1, 2, 2, 3, 3, 4, 4, 5] and "redistance_floor" not in state.extras
+    assert first[0] is None
+    once, state, first = run(1.0)
+    assert once == [0, 1] + [1] * 8
+    assert state.extras["redistance_floor"] == first[0] == first[1]
+    stretched, _, _ = run(1.0, stretch_after=2)
+    assert stretched == [0, 1, 1, 2] + [2] * 6
+    with pytest.raises(ValueError, match="redistance_tolerance = -0.1 is out of range"):
+        Params(redistance_every=2, redistance_tolerance=-0.1)

@@ -344,3 +344,15 @@ def test_keep_volume_leaves_a_surface_cut_by_the_walls_alone():
     """A sheet across the box has no closed marching-cubes surface: no shift."""
     grid, phi, _, _ = _slab(32, 10)
     assert redistance.redistance(phi, grid).volume_shift == 0.0
+
+
+def test_band_distortion_reads_the_spacing_of_the_level_sets():
+    """On the exact distance of a sphere (R = 0.3, 32³) the band distortion is the centred
+    stencil's own error on |∇d| = 1, of order (Δx/R)²/2 = 5.4e-3 (measured 4.6e-3; bound
+    6e-3); on 1.3 d it is 0.3 to that error (measured 0.29995); without a band it is 0."""
+    grid = Grid(32)
+    x, y, z = grid.mesh()
+    d = np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2 + (z - 0.5) ** 2) - 0.3
+    assert 0 <= redistance.band_distortion(d, grid) < 6e-3
+    assert abs(redistance.band_distortion(1.3 * d, grid) - 0.3) < 4e-3
+    assert redistance.band_distortion(d + 1.0, grid) == 0.0

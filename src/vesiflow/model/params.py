@@ -65,6 +65,7 @@ _RANGES = {
     "semi_implicit_stretching": (0.0, None, True, False),
     # redistancing (issue 17)
     "redistance_every": (0, None, True, False),
+    "redistance_tolerance": (0.0, None, True, False),
     "stationary_window": (0.0, None, False, False),
     "stationary_velocity": (0.0, None, False, False),
     "stationary_rate": (0.0, None, False, False),
@@ -168,6 +169,12 @@ class Params:
     carried over (:mod:`vesiflow.numerics.redistance`; needs ``elastic_form = "variational"``);
     φ is kept in sheets thinner than ~8 cells, and φ̃ is shifted to φ's marching-cubes volume.
     0 (default) = never: the paper's scheme (§3.1), in which |∇φ| carries the stretch.
+    ``redistance_tolerance`` (≥ 0, default None: at every check): at each of those checks, φ is
+    redistanced only when the band's distortion (:func:`vesiflow.numerics.redistance.band_distortion`,
+    max | |∇φ| − 1 | on the delta band) exceeds its value right after the last redistancing by
+    more than this. Each redistancing kicks the flow (the band's level sets move back to where
+    their own eq-27 forces balance; docs/validation.md, "Redistancing"); once the shape is near
+    rest its band hardly distorts, and the tolerance stops the kicks.
 
     ``stationary_window`` (time, default None: off), ``stationary_velocity``, ``stationary_rate``:
     the run stops as stationary (``stop_reason`` "stationary") at the first diagnostics record
@@ -222,6 +229,7 @@ class Params:
     semi_implicit_stretching: float = 0.0
     # --- redistancing during the run (issue 17; vesiflow.numerics.redistance) ---
     redistance_every: int = 0
+    redistance_tolerance: float | None = None
     # --- stationarity stop (sweep helper; runs/simulate.py _stationary): off while the window is None ---
     stationary_window: float | None = None
     stationary_velocity: float = 1e-2

@@ -799,7 +799,7 @@ class Stepper:
             t0 = self._lap("filter", t0)
         extras = state.extras
         every = self.params.redistance_every
-        if every and (state.step + 1) % every == 0:
+        if every and (state.step + 1) % every == 0 and self._distorted(phi, extras):
             phi, r0, extras = self.redistance(phi, r0, extras)
             self._lap("redistance", t0)
         return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=extras)
@@ -825,11 +825,23 @@ class Stepper:
         geo = BandGeometry(phi_t, self.grid, self.params, r0_t, box=self.box)
         return geo, geo.scatter(geo.box_force(self.reference_area, area=area))
 
+    def _distorted(self, phi: np.ndarray, extras: dict) -> bool:
+        """Whether a redistancing check redistances (``Params.redistance_tolerance``): always
+        without a tolerance or before the first redistancing, otherwise when the band's
+        distortion exceeds ``redistance_floor`` (its value after the last one) by more than it."""
+        tol = self.params.redistance_tolerance
+        if tol is None or "redistance_floor" not in extras:
+            return True
+        return redistance.band_distortion(phi, self.grid) > float(extras["redistance_floor"]) + tol
+
     def redistance(self, phi: np.ndarray, r0: np.ndarray | None, extras: dict) -> tuple:
         """``(φ̃, r̃0, extras)``: :func:`vesiflow.numerics.redistance.redistance` of ``phi`` with the
-        stretch carried into ``r0``, and a new extras dict with ``redistance_count`` + 1 and
-        ``redistance_shift`` (the zero set's largest shift, cells)."""
+        stretch carried into ``r0``, and a new extras dict with ``redistance_count`` + 1,
+        ``redistance_shift`` (the zero set's largest shift, cells) and, with a
+        ``redistance_tolerance``, ``redistance_floor`` (the band distortion of φ̃)."""
         out = redistance.redistance(phi, self.grid, r0)
         extras = {**extras, "redistance_count": int(extras.get("redistance_count", 0)) + 1,
                   "redistance_shift": out.shift_max}
+        if self.params.redistance_tolerance is not None:
+            extras["redistance_floor"] = redistance.band_distortion(out.phi, self.grid)
         return out.phi, out.r0, extras

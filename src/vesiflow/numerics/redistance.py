@@ -85,8 +85,8 @@ from scipy import ndimage
 from vesiflow.grid import Grid
 from vesiflow.numerics import _redistance_kernels, _stencils, mesh, regularization
 
-__all__ = ["Redistanced", "keep_weight", "medial_cells", "redistance", "signed_distance", "spline_coefficients",
-           "stretch_factor", "zero_set_shift"]
+__all__ = ["Redistanced", "band_distortion", "keep_weight", "medial_cells", "redistance", "signed_distance",
+           "spline_coefficients", "stretch_factor", "zero_set_shift"]
 
 _SPLINE_ORDER = 5
 #: cells by which φ is extended past the walls before the spline fit (:func:`spline_coefficients`)
@@ -252,6 +252,19 @@ def keep_weight(medial: np.ndarray, keep_cells: float = KEEP_CELLS, ramp_cells: 
     k = np.clip(k, 0.0, 1.0)
     k[k < 1e-12] = 0.0
     return k
+
+
+def band_distortion(phi: np.ndarray, grid: Grid, band_cells: float = ZERO_BAND_CELLS) -> float:
+    """max | |∇φ| − 1 | over the cells with |φ| < ``band_cells`` Δx (the delta band; 0 when there
+    is none): how far the level sets next to the membrane are from the spacing of a distance
+    function (|∇φ| by the forces' centred stencil, so a signed distance itself reads its
+    stencil error, ~ (Δx κ)² / 6 with κ the largest curvature)."""
+    phi = np.asarray(phi, dtype=np.float64)
+    band = np.abs(phi) < band_cells * grid.dx
+    if not band.any():
+        return 0.0
+    norm, _ = _grad_norm(phi, grid)
+    return float(np.abs(norm[band] - 1.0).max())
 
 
 def stretch_factor(phi: np.ndarray, phi_new: np.ndarray, grid: Grid, stretch_cells: float = 6.0) -> np.ndarray:

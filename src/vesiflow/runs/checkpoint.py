@@ -43,7 +43,7 @@ _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0,
                 "area_gradient": "shape",
                 # the solver before had a fresh response every step (0); the default reuse changes
                 # a run by ~1e-4 of max|u| (tests/model/test_step_speedups.py), so it resumes those
-                "constraint_response_tol": 0.02, "redistance_every": 0,
+                "constraint_response_tol": 0.02, "redistance_every": 0, "redistance_tolerance": None,
                 # timeacc (issue 18)
                 "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None,
                 "semi_implicit": False, "semi_implicit_bending": 1.0,
