@@ -390,6 +390,9 @@ def test_redistancing_is_off_by_default_and_needs_the_advected_r0():
         Params(redistance_every=2.5)
     with pytest.raises(ValueError, match="redistance_every = -1 is out of range"):
         Params(redistance_every=-1)
+    assert Params().redistance_spread is False and Params().redistance_tolerance is None
+    with pytest.raises(ValueError, match="redistance_spread must be true or false"):
+        Params(redistance_spread=1)
 
 
 def test_redistancing_in_the_step_keeps_the_energies_and_counts():
@@ -454,3 +457,49 @@ def test_redistance_tolerance_redistances_only_a_distorted_band():
     assert stretched == [0, 1, 1, 2] + [2] * 6
     with pytest.raises(ValueError, match="redistance_tolerance = -0.1 is out of range"):
         Params(redistance_every=2, redistance_tolerance=-0.1)
+
+
+def test_spread_redistancing_adds_up_to_the_redistancing():
+    """``redistance_spread``: the K increments of a spread redistancing, applied to an unmoving
+    φ, add up to the redistancing itself (φ to round-off; r0 as the product of the increments'
+    stretch factors, which telescopes to |∇φ̃|/|∇φ| wherever no cell crosses the 6-cell edge of
+    the factor's band: checked within 5 cells)."""
+    grid = Grid(24)
+    params = Params(time_stepping="stabilised", area_constraint=1e6, redistance_every=4, redistance_spread=True)
+    stepper = stepping.Stepper(grid, params, threads=1)
+    state = stepper.initial_state(_prolate(24))
+    for _ in range(2):
+        state = stepper.step(state, stepper.stable_dt(state))
+    full_phi, full_r0, _ = stepper.redistance(state.phi, state.r0, state.extras)
+    extras = stepper.spread_redistancing(state.phi, state.r0, state.extras)
+    assert extras["redistance_left"] == 4 and extras["redistance_count"] == 1
+    phi, r0 = state.phi.copy(), state.r0.copy()
+    for k in range(4):
+        phi, r0, extras = stepper.apply_spread(phi, r0, extras)
+        assert extras["redistance_left"] == 3 - k
+    assert "redistance_dphi" not in extras
+    np.testing.assert_allclose(phi, full_phi, rtol=0, atol=1e-14)
+    near = np.abs(full_phi) < 5 * grid.dx
+    np.testing.assert_allclose(r0[near], full_r0[near], rtol=1e-12)
+
+
+def test_spread_redistancing_removes_most_of_the_kick_near_rest():
+    """Near rest the step after a redistancing carries a kick (the band's level sets move back
+    to where their own forces balance; docs/validation.md, "Redistancing"). A 24³ prolate
+    τ = 0.95 relaxing to t = 1 (~190 steps at gain 1000, κ = 1e6), redistanced every 10 steps and
+    recorded every 10, right after each redistancing: over the 5 records before the last,
+    ``max_velocity_steps`` (every step's flow) exceeds ``max_velocity`` (the record's, 0.04–0.07)
+    by 0.020–0.021 with the correction applied at once and by 0.0044–0.0083 with it spread over
+    the 10 steps (required: at most half)."""
+    grid = Grid(24)
+    phi = shapes.prolate(grid, 0.95, R0=0.25)
+
+    def excess(spread):
+        ds = simulate(phi, grid, {"time_stepping": "stabilised", "area_constraint": 1e6, "dt_gain": 1000,
+                                  "redistance_every": 10, "redistance_spread": spread, "t_end": 1.0,
+                                  "diagnostics_every": 10}, threads=1)
+        return float(np.max((ds.max_velocity_steps - ds.max_velocity).values[-6:-1]))
+
+    at_once, spread = excess(False), excess(True)
+    assert at_once > 0.005
+    assert spread < 0.5 * at_once

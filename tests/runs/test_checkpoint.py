@@ -213,17 +213,23 @@ def test_progress_bar_on_a_terminal(capsys):
     assert "\r[" in err and "steps/s ETA" in err and "100.0%" in err
 
 
-def test_resume_with_redistancing_equals_the_uninterrupted_run(tmp_path):
+@pytest.mark.parametrize("spread", [False, True])
+def test_resume_with_redistancing_equals_the_uninterrupted_run(tmp_path, spread):
     """Redistancing every 3 steps (issue 17): the checkpoint keeps the count and the zero-set
-    shift (State.extras), and a resumed run repeats the uninterrupted one's records."""
-    params = {**PARAMS, "redistance_every": 3}
+    shift (State.extras), and a resumed run repeats the uninterrupted one's records. Spread
+    (``redistance_spread``, every 4 steps), the checkpoint at step 20 falls inside a spread (the
+    check at step 20 applied one of its 4 increments) and keeps the 3 pending ones."""
+    every = 4 if spread else 3
+    params = {**PARAMS, "redistance_every": every, "redistance_spread": spread}
     reference = simulate(PHI0, GRID, params, threads=1)
-    assert int(reference.redistance_count[-1]) == 40 // 3
+    assert int(reference.redistance_count[-1]) == 40 // every
     path = tmp_path / "run.ckpt.npz"
     with pytest.raises(RuntimeError, match="node lost"):
         simulate(PHI0, GRID, params, threads=1, checkpoint=path, observers=[Crash(23)])
     state = ckpt.load(path)[0]
-    assert state.step == 20 and state.extras["redistance_count"] == 6
+    assert state.step == 20 and state.extras["redistance_count"] == 20 // every
+    if spread:
+        assert state.extras["redistance_left"] == 3 and state.extras["redistance_dphi"].shape == GRID.shape
     resumed = simulate(PHI0, GRID, params, threads=1, checkpoint=path)
     np.testing.assert_array_equal(resumed.redistance_count, reference.redistance_count)
     np.testing.assert_allclose(resumed.redistance_shift, reference.redistance_shift, rtol=1e-10)

@@ -29,6 +29,7 @@ _CHOICES = {
     # timeacc (issue 18)
     "stabiliser_symbol": ("isotropic", "selective"),
     "semi_implicit": (False, True),
+    "redistance_spread": (False, True),
 }
 
 # (lower, upper, lower_inclusive, upper_inclusive) for numeric fields; None = unbounded
@@ -175,6 +176,11 @@ class Params:
     more than this. Each redistancing kicks the flow (the band's level sets move back to where
     their own eq-27 forces balance; docs/validation.md, "Redistancing"); once the shape is near
     rest its band hardly distorts, and the tolerance stops the kicks.
+    ``redistance_spread`` (default false): a redistancing's correction φ̃ − φ (and the r0 factor)
+    is applied in ``redistance_every`` equal parts, one in the step that computes it and one in
+    each of the following steps (Eulerian increments; the membrane moves little in that time),
+    instead of all at once. The kick of a redistancing is in proportion to the correction
+    applied in one step, so spreading it removes the kicks.
 
     ``stationary_window`` (time, default None: off), ``stationary_velocity``, ``stationary_rate``:
     the run stops as stationary (``stop_reason`` "stationary") at the first diagnostics record
@@ -230,6 +236,7 @@ class Params:
     # --- redistancing during the run (issue 17; vesiflow.numerics.redistance) ---
     redistance_every: int = 0
     redistance_tolerance: float | None = None
+    redistance_spread: bool = False
     # --- stationarity stop (sweep helper; runs/simulate.py _stationary): off while the window is None ---
     stationary_window: float | None = None
     stationary_velocity: float = 1e-2
@@ -243,9 +250,9 @@ class Params:
                     raise ValueError(f"filter_order = {value!r} is not allowed; choose one of {_FILTER_ORDERS} (0: no filter)")
                 object.__setattr__(self, f.name, int(value))
                 continue
-            if f.name == "semi_implicit":
+            if f.name in ("semi_implicit", "redistance_spread"):
                 if not isinstance(value, bool):
-                    raise ValueError(f"semi_implicit must be true or false, got {value!r}")
+                    raise ValueError(f"{f.name} must be true or false, got {value!r}")
                 continue
             if f.name in _CHOICES:
                 if value not in _CHOICES[f.name]:

@@ -800,7 +800,13 @@ class Stepper:
         extras = state.extras
         every = self.params.redistance_every
         if every and (state.step + 1) % every == 0 and self._distorted(phi, extras):
-            phi, r0, extras = self.redistance(phi, r0, extras)
+            if self.params.redistance_spread:
+                extras = self.spread_redistancing(phi, r0, extras)
+            else:
+                phi, r0, extras = self.redistance(phi, r0, extras)
+        if extras.get("redistance_left", 0) > 0:
+            phi, r0, extras = self.apply_spread(phi, r0, extras)
+        if extras is not state.extras:
             self._lap("redistance", t0)
         return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=extras)
 
@@ -824,6 +830,33 @@ class Stepper:
                 r0_t *= s / s_t
         geo = BandGeometry(phi_t, self.grid, self.params, r0_t, box=self.box)
         return geo, geo.scatter(geo.box_force(self.reference_area, area=area))
+
+    def spread_redistancing(self, phi: np.ndarray, r0: np.ndarray | None, extras: dict) -> dict:
+        """``Params.redistance_spread``: :meth:`redistance` of ``phi``, kept as increments to apply
+        over ``redistance_every`` steps (:meth:`apply_spread`): a new extras dict with
+        ``redistance_dphi`` = (φ̃ − φ)/K, ``redistance_left`` = K, and the count, shift and floor
+        of :meth:`redistance` (whose φ̃ and r̃0 are dropped: each increment carries the stretch
+        into r0 itself)."""
+        k = self.params.redistance_every
+        phi_t, r0_t, extras = self.redistance(phi, r0, extras)
+        extras["redistance_dphi"] = (phi_t - phi) / k
+        extras["redistance_left"] = k
+        return extras
+
+    def apply_spread(self, phi: np.ndarray, r0: np.ndarray | None, extras: dict) -> tuple:
+        """``(φ + Δφ, r0 · |∇(φ + Δφ)|/|∇φ|, extras)`` with one increment Δφ of
+        :meth:`spread_redistancing` (the stretch kept pointwise, as by a redistancing) and
+        ``redistance_left`` − 1 (the increment dropped at 0). ``phi`` and ``r0`` are this step's
+        new arrays and are updated in place."""
+        before = phi.copy() if r0 is not None else None
+        phi += extras["redistance_dphi"]
+        if r0 is not None:
+            r0 *= redistance.stretch_factor(before, phi, self.grid)
+        left = int(extras["redistance_left"]) - 1
+        extras = {**extras, "redistance_left": left}
+        if left == 0:
+            extras.pop("redistance_dphi")
+        return phi, r0, extras
 
     def _distorted(self, phi: np.ndarray, extras: dict) -> bool:
         """Whether a redistancing check redistances (``Params.redistance_tolerance``): always

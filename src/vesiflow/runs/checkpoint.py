@@ -44,6 +44,7 @@ _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0,
                 # the solver before had a fresh response every step (0); the default reuse changes
                 # a run by ~1e-4 of max|u| (tests/model/test_step_speedups.py), so it resumes those
                 "constraint_response_tol": 0.02, "redistance_every": 0, "redistance_tolerance": None,
+                "redistance_spread": False,
                 # timeacc (issue 18)
                 "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None,
                 "semi_implicit": False, "semi_implicit_bending": 1.0,
@@ -78,7 +79,7 @@ def save(path: str | os.PathLike, state, fp: str, diagnostics: dict | None = Non
     }
     if state.r0 is not None:
         arrays["r0"] = state.r0
-    for name, value in state.extras.items():       # scalars the stepper keeps (redistancing count)
+    for name, value in state.extras.items():       # what the stepper keeps (redistancing count, pending increments)
         arrays["extra__" + name] = np.asarray(value)
     for prefix, group in (("diag__", diagnostics or {}), ("snap__", snapshots or {})):
         for name, value in group.items():
@@ -104,7 +105,8 @@ def load(path: str | os.PathLike, fp: str | None = None):
                 f"inputs to resume")
         state = State(phi=z["phi"].copy(), u=(z["ux"].copy(), z["uy"].copy(), z["uz"].copy()), p=z["p"].copy(),
                       t=float(z["t"]), step=int(z["step"]), r0=z["r0"].copy() if bool(z["has_r0"]) else None,
-                      extras={k[7:]: z[k].item() for k in z.files if k.startswith("extra__")})
+                      extras={k[7:]: z[k].item() if z[k].ndim == 0 else z[k].copy()
+                              for k in z.files if k.startswith("extra__")})
         diagnostics = {k[6:]: z[k].copy() for k in z.files if k.startswith("diag__")}
         snapshots = {k[6:]: z[k].copy() for k in z.files if k.startswith("snap__")}
     return state, diagnostics, snapshots
