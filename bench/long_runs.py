@@ -18,7 +18,8 @@ global area constraint κ = 1e6, stabilised steps) unless ``--kappa 0``:
 
 ``--redistance-every K`` sets ``Params.redistance_every`` (0: the paper's scheme, never) and
 ``--redistance-tolerance X`` ``Params.redistance_tolerance`` (redistance at a check only when
-the band has distorted by X since the last redistancing);
+the band has distorted by X since the last redistancing), ``--redistance-spread``
+``Params.redistance_spread``;
 ``--no-thin-safeguard`` redistances everywhere, also in sheets thinner than ~8 cells (the
 experiment behind the safeguard of :mod:`vesiflow.numerics.redistance`; it replaces
 ``redistance.redistance`` in this process by its ``keep_thin=False`` form).
@@ -155,6 +156,8 @@ def main(argv=None):
     ap.add_argument("--kappa", type=float, default=1.0e6)
     ap.add_argument("--phi0", help="initial level set (.npy on the --n grid; --case thin needs it)")
     ap.add_argument("--redistance-every", type=int, default=0)
+    ap.add_argument("--redistance-spread", action="store_true",
+                    help="Params.redistance_spread: each correction applied over the next redistance_every steps")
     ap.add_argument("--redistance-tolerance", type=float,
                     help="Params.redistance_tolerance (default: none, redistance at every check)")
     ap.add_argument("--no-thin-safeguard", action="store_true")
@@ -180,11 +183,12 @@ def main(argv=None):
     phi0 = initial(a.case, grid, a.phi0, (a.family, a.tau, a.r0) if a.family else None)
     p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, area_constraint=a.kappa,
                diagnostics_every=a.every or c["every"], redistance_every=a.redistance_every,
-               redistance_tolerance=a.redistance_tolerance,
+               redistance_tolerance=a.redistance_tolerance, redistance_spread=a.redistance_spread,
                checkpoint_every_seconds=300.0, **(SWEEP_RUN if a.case == "sweep" else {}))
     label = (f"{a.case}{' ' + a.family + ' tau=' + str(a.tau) if a.family else ''} N={n} gain={gain:g} kappa={a.kappa:g} t_end={t_end:g} "
              f"redistance_every={a.redistance_every}" +
-             (f" redistance_tolerance={a.redistance_tolerance:g}" if a.redistance_tolerance is not None else "") + (" no-thin-safeguard" if a.no_thin_safeguard else ""))
+             (f" redistance_tolerance={a.redistance_tolerance:g}" if a.redistance_tolerance is not None else "") +
+             (" spread" if a.redistance_spread else "") + (" no-thin-safeguard" if a.no_thin_safeguard else ""))
     t0 = time.perf_counter()
     try:
         ds = simulate(phi0, grid, p, threads=a.threads, checkpoint=a.checkpoint, live_diagnostics=a.live)
