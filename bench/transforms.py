@@ -5,8 +5,8 @@ Rows: FFTW's eight 3-D r2r plans of a step (``FluidSolver(dst1="fftw").plans``: 
 component a DST-I along its own axis and DST-II along the two others, forward and inverse; the
 DCT-II Poisson pair: the floor of ``bench/step.py``); one Helmholtz solve per component
 (forward transform, multiplier, inverse) by those plans and by the DST-I by a real DFT of n points
-(``dst1="rfft"``), and the sum of the three for the solver's default ``dst1="auto"`` (x and y by
-the real DFT, z by FFTW's plan);
+(``dst1="rfft"``; u_z by the kernels' line loops), and the sum of the three for the solver's
+default ``dst1="auto"`` (the real DFT along axes of at least ``fluid.DST1_MIN_CELLS`` cells);
 the same velocity transform split into a 2-D DST-II over the tangential axes and a 1-D DST-I
 along the normal one (where the time goes); every kind again in float32 (what lead 3, float32
 transforms, would save); and the real DFT of the same size (what FFTW's r2c kinds cost, for
@@ -98,8 +98,8 @@ def main(argv=None):
         for tag, ms in times.items():
             sums[tag] += ms
             print(f"{'Helmholtz solve ' + 'xyz'[a] + ', dst1=' + tag:44s} {ms:7.2f}")
-        if a == 2:   # the solver's default, dst1="auto": x and y by the real DFT, z by FFTW's plan
-            sums["auto"] = sums["rfft"] - times["rfft"] + times["fftw"]
+    # the solver's default, dst1="auto": the real DFT along axes of at least DST1_MIN_CELLS cells
+    sums["auto"] = sums["rfft"] if n >= fluid.DST1_MIN_CELLS else sums["fftw"]
     for tag, ms in sums.items():
         print(f"{'Helmholtz solves x+y+z, dst1=' + tag:44s} {ms:7.2f}")
     for dtype in (np.float64, np.float32):

@@ -174,7 +174,7 @@ def test_speed_is_taken_once_per_step():
 
 def test_dst1_rfft_steps_are_the_fftw_steps():
     """The default sweep's step with the velocity's DST-I by a real DFT (the solver's default,
-    ``dst1="auto"``: u_x and u_y) against FFTW's 3-D r2r plans (``dst1="fftw"``, the path before), 12 steps of 24³ from rest:
+    ``dst1="auto"``: all three components at 24³, u_z by the line loops) against FFTW's 3-D r2r plans (``dst1="fftw"``, the path before), 12 steps of 24³ from rest:
     φ, u and the multiplier agree to round-off, and the response is solved on the same steps.
     Observed (relative): φ 8e-16, u 2.4e-13, the multiplier 8e-12 (x = c⟨g, u⟩ is a sum over the
     band of terms of both signs, which loses about three digits); the bounds leave a margin of

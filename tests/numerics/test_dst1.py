@@ -19,9 +19,9 @@ SIZES = [2, 3, 7, 8, 9, 16, 63, 64]   # odd, even, prime, powers of two and not
 TOL = 1e-13
 
 
-def _buffers(face_shape, axis):
+def _buffers(face_shape, axis, lines=False):
     buf = np.ascontiguousarray(np.zeros(face_shape))
-    rshape, cshape = _dst1.work_shapes(face_shape, axis)
+    rshape, cshape = _dst1.work_shapes(face_shape, axis, lines)
     r = pyfftw.empty_aligned(rshape, dtype=np.float64)
     c = pyfftw.empty_aligned(cshape, dtype=np.complex128)
     r2c = pyfftw.FFTW(r, c, axes=(1,), direction="FFTW_FORWARD", flags=("FFTW_ESTIMATE",), threads=1)
@@ -42,28 +42,33 @@ def _rodft00(x, axis):
     return x
 
 
-def _dst1_rfft(buf, axis, r, c, r2c, factor=2.0):
-    view = _dst1.transform_view(buf, axis)
+def _dst1_rfft(buf, axis, r, c, r2c, factor=2.0, lines=False):
+    view = _dst1.transform_view(buf, axis, lines)
     _dst1.pre(view, r, _dst1.weights(buf.shape[axis] - 1))
     r2c.execute()
     _dst1.post(c, view, factor)
 
 
+#: (axis, lines): the plane loops along each axis, the line loops along the innermost one
+LAYOUTS = [(0, False), (1, False), (2, False), (2, True)]
+
+
 @pytest.mark.parametrize("n", SIZES)
-@pytest.mark.parametrize("axis", [0, 1, 2])
-def test_matches_fftw_rodft00(n, axis, rng):
-    """Random interior faces: the result is FFTW's RODFT00 along the axis; the wall faces are
-    neither read (garbage there changes nothing) nor written (they keep their values)."""
+@pytest.mark.parametrize("axis, lines", LAYOUTS)
+def test_matches_fftw_rodft00(n, axis, lines, rng):
+    """Random interior faces: the result is FFTW's RODFT00 along the axis, in both layouts; the
+    wall faces are neither read (garbage there changes nothing) nor written (they keep their
+    values)."""
     shape = [5, 6, 4]
     shape[axis] = n + 1
-    buf, r, c, r2c = _buffers(tuple(shape), axis)
+    buf, r, c, r2c = _buffers(tuple(shape), axis, lines)
     buf[...] = rng.standard_normal(buf.shape)
     walls = [slice(None)] * 3
     walls[axis] = [0, n]
     walls = tuple(walls)
     wall_values = buf[walls].copy()
     ref = _rodft00(buf[_interior(buf, axis)], axis)
-    _dst1_rfft(buf, axis, r, c, r2c)
+    _dst1_rfft(buf, axis, r, c, r2c, lines=lines)
     got = buf[_interior(buf, axis)]
     assert np.abs(got - ref).max() <= TOL * np.abs(ref).max()
     assert np.array_equal(buf[walls], wall_values)
@@ -84,33 +89,76 @@ def test_sine_modes(n):
 
 
 @pytest.mark.parametrize("n", [9, 64])
-@pytest.mark.parametrize("axis", [0, 1, 2])
-def test_post_scale_pre_is_the_composition(n, axis, rng):
+@pytest.mark.parametrize("axis, lines", LAYOUTS)
+def test_post_scale_pre_is_the_composition(n, axis, lines, rng):
     """post × multiplier, then pre, in one pass: a DST-I, a point-wise multiplier in the view's
     order and a second DST-I equal FFTW's RODFT00 · s · RODFT00 (the factor 2 of each FFTW
-    transform included)."""
+    transform included), in both layouts."""
     shape = [n, n, n]
     shape[axis] = n + 1
-    buf, r, c, r2c = _buffers(tuple(shape), axis)
+    buf, r, c, r2c = _buffers(tuple(shape), axis, lines)
     buf[...] = rng.standard_normal(buf.shape)
     inner = _interior(buf, axis)
     s = rng.uniform(0.5, 2.0, buf[inner].shape)
     ref = _rodft00(_rodft00(buf[inner], axis) * s, axis)
-    view = _dst1.transform_view(buf, axis)
+    view = _dst1.transform_view(buf, axis, lines)
     w = _dst1.weights(n)
     _dst1.pre(view, r, w)
     r2c.execute()
-    _dst1.post_scale_pre(c, view, np.ascontiguousarray(_dst1.transform_view(s, axis)), r, w, 2.0)
+    s_view = s.reshape(-1, s.shape[-1]) if lines else np.ascontiguousarray(_dst1.transform_view(s, axis))
+    _dst1.post_scale_pre(c, view, s_view, r, w, 2.0)
     r2c.execute()
     _dst1.post(c, view, 2.0)
     assert np.abs(buf[inner] - ref).max() <= TOL * np.abs(ref).max()
 
 
+@pytest.mark.parametrize("n", [2, 3, 8, 9, 64])
+def test_lines_are_the_planes(n, rng):
+    """The line loops give the plane loops' numbers to the bit (one set of formulas, the same
+    operations on the same operands; the running sum carried in a scalar instead of re-read from
+    the buffer): the same lines, laid out once as lines ``(L, ·)`` and once as the plane
+    ``(1, ·, L)``, through pre, post, and post × multiplier + pre, from the same r2c output.
+    The wall faces are not written in either."""
+    n_lines = 7
+    faces = rng.standard_normal((n_lines, n + 1))
+    spec = rng.standard_normal((n_lines, n // 2 + 1)) + 1j * rng.standard_normal((n_lines, n // 2 + 1))
+    s = rng.uniform(0.5, 2.0, (n_lines, n - 1))
+    w = _dst1.weights(n)
+
+    def as_plane(a):
+        return np.ascontiguousarray(a.T)[None]
+
+    r_l, r_p = np.zeros((n_lines, n)), np.zeros((1, n, n_lines))
+    _dst1.pre(faces, r_l, w)
+    _dst1.pre(as_plane(faces), r_p, w)
+    assert np.array_equal(r_l, r_p[0].T)
+    for scaled in (False, True):
+        b_l, b_p = faces.copy(), as_plane(faces)
+        if scaled:
+            _dst1.post_scale_pre(spec, b_l, s, r_l, w, 2.0)
+            _dst1.post_scale_pre(as_plane(spec), b_p, as_plane(s), r_p, w, 2.0)
+            assert np.array_equal(r_l, r_p[0].T)
+        else:
+            _dst1.post(spec, b_l, 2.0)
+            _dst1.post(as_plane(spec), b_p, 2.0)
+        assert np.array_equal(b_l, b_p[0].T)
+        assert np.array_equal(b_l[:, [0, n]], faces[:, [0, n]])
+
+
 def test_layout():
-    """The view puts the transform axis in the middle and keeps the buffer's memory."""
+    """The plane view puts the transform axis in the middle, the line view is the buffer's lines
+    along its innermost axis; both keep the buffer's memory."""
     buf = np.zeros((4, 6, 9))
     for axis in range(3):
         v = _dst1.transform_view(buf, axis)
         assert v.shape[1] == buf.shape[axis] and np.shares_memory(v, buf)
+    v = _dst1.transform_view(buf, 2, lines=True)
+    assert v.shape == (24, 9) and np.shares_memory(v, buf)
+    v[5, 3] = 1.0
+    assert buf[0, 5, 3] == 1.0
+    for bad, axis in ((buf, 1), (buf[:, :, 1:], 2)):
+        with pytest.raises(ValueError, match="lines"):
+            _dst1.transform_view(bad, axis, lines=True)
     assert _dst1.work_shapes((4, 6, 9), 2) == ((4, 8, 6), (4, 5, 6))
+    assert _dst1.work_shapes((4, 6, 9), 2, lines=True) == ((24, 8), (24, 5))
     assert np.allclose(_dst1.weights(4), [0.0, np.sqrt(0.5), 1.0, np.sqrt(0.5)], rtol=0, atol=1e-15)

@@ -524,11 +524,19 @@ def test_plans_made_once(rng):
     # dst1="auto" on axes below DST1_MIN_CELLS: FFTW's 3-D r2r pair per component, the Poisson pair
     assert _r2r.plan_count() - count0 == len(s.plans) == 8 and s._rfft_axes == (False, False, False)
     kw = dict(threads=1, planner_effort="FFTW_ESTIMATE")
-    # u_x and u_y by the real DFT: the tangential DST-II pair and one r2c per distinct view
-    # shape (two here, one on a cube; three with u_z), u_z its 3-D r2r pair
+    # u_x and u_y by the real DFT (nz = 16 < DST1_MIN_CELLS): the tangential DST-II pair and
+    # one r2c per distinct work shape (two here), u_z its 3-D r2r pair
     big = F.FluidSolver(Grid((24, 26, 16)), **kw)
     assert len(big.plans) == 4 + 2 + 2 + 2 and big._rfft_axes == (True, True, False)
-    assert len(F.FluidSolver(Grid(24), **kw).plans) == 4 + 1 + 2 + 2
+    # a cube: all three by the real DFT; u_x and u_y share one r2c (planes), u_z has its own
+    # (lines), and the three share the memory of one pair of work arrays
+    cube = F.FluidSolver(Grid(24), **kw)
+    assert len(cube.plans) == 6 + 2 + 2 and cube._rfft_axes == (True, True, True)
+    work = cube._dst1_work
+    assert work[0][0].ndim == 3 and work[1][0].ndim == 3 and work[2][0].ndim == 2
+    assert work[0][1] is work[1][1] and work[2][1].shape == (24 * 24, 24)
+    assert all(np.shares_memory(work[2][k], work[0][k]) for k in (1, 2))
+    assert all(np.shares_memory(work[a][0], cube._buf[a]) for a in range(3))
     assert len(F.FluidSolver(g, dst1="rfft", **kw).plans) == 6 + 3 + 2
     assert len(F.FluidSolver(g, dst1="fftw", **kw).plans) == 8
     count0 = _r2r.plan_count()
@@ -550,12 +558,12 @@ def test_plans_made_once(rng):
 
 
 @pytest.mark.parametrize("method", ["rfft", "auto"])
-@pytest.mark.parametrize("shape", [(12, 10, 14), (24, 9, 11), (9, 25, 11)])
+@pytest.mark.parametrize("shape", [(12, 10, 14), (24, 9, 11), (9, 25, 11), (10, 9, 26)])
 def test_dst1_rfft_is_the_fftw_path(shape, method, rng):
     """The DST-I by a real DFT of n points (``dst1="rfft"`` for every component, ``"auto"``, the
-    default, for u_x and u_y along axes of ≥ 24 cells: u_x on 24×9×11, u_y on 9×25×11) gives
-    the velocity and pressure of FFTW's 3-D r2r plans (``dst1="fftw"``, the path before) to
-    round-off, through stabilised steps at changing dt and
+    default, along axes of ≥ 24 cells: u_x on 24×9×11, u_y on 9×25×11, u_z on 10×9×26, by the
+    line loops) gives the velocity and pressure of FFTW's 3-D r2r plans (``dst1="fftw"``, the
+    path before) to round-off, through stabilised steps at changing dt and
     Helmholtz solves of each component. Observed ≤ 5e-15 relative (the transforms differ in
     their roundings only); 1e-12 is the issue's bound."""
     g = Grid(shape, upper=(1.0, 0.8, 1.1))
@@ -577,6 +585,29 @@ def test_dst1_rfft_is_the_fftw_path(shape, method, rng):
         assert np.abs(x - y).max() <= 1e-12 * np.abs(y).max()
     with pytest.raises(ValueError, match="dst1"):
         F.FluidSolver(g, dst1="r2r")
+
+
+@pytest.mark.parametrize("shape", [(24, 24, 24), (9, 11, 25), (8, 10, 32)])
+def test_dst1_lines_solve_is_the_fftw_solve(shape, rng):
+    """u_z's Helmholtz solve by the line loops (``dst1="auto"`` along ≥ 24 cells) against FFTW's
+    3-D r2r plan (``"fftw"``), plain and stabilised (the scale-selective symbol), repeated so
+    that the cached multiplier (in the lines' order) is reused and then remade for a new α.
+    Tolerance 1e-13 relative: each path is a forward and an inverse 3-D transform of O(ε log n)
+    round-off each, plus the running sum of the real-DFT path (≤ n/2 roundings, 16 ε at 32
+    cells, docs of tests/numerics/test_dst1.py), with a multiplier that is the same array in
+    both (the same kernels on ones); a few ε·10 in all, observed ≤ 2e-15. A wrong weight, index
+    or multiplier order is an O(1) error."""
+    g = Grid(shape, upper=(1.0, 0.9, 1.2))
+    kw = dict(Re=0.05, threads=1, stabiliser=(2e-6, 3e-4), stabiliser_cut=(0.02, 0.3),
+              planner_effort="FFTW_ESTIMATE")
+    new, old = F.FluidSolver(g, **kw), F.FluidSolver(g, dst1="fftw", **kw)
+    assert new._rfft_axes[2] and new._dst1_work[2][0].ndim == 2 and not old._rfft_axes[2]
+    rhs = rng.standard_normal(g.shape[:2] + (g.shape[2] + 1,))
+    for alpha, c5, c3 in ((40.0, 0.0, 0.0), (40.0, 0.0, 0.0), (40.0, 1e-5, 2e-4), (7.0, 1e-5, 2e-4)):
+        x = new.solve_helmholtz(rhs, alpha, 2, c5=c5, c3=c3)
+        y = old.solve_helmholtz(rhs, alpha, 2, c5=c5, c3=c3)
+        assert np.abs(x - y).max() <= 1e-13 * np.abs(y).max()
+        assert np.all(x[:, :, [0, -1]] == 0.0)
 
 
 def test_wisdom_file(tmp_path, monkeypatch):

@@ -20,13 +20,30 @@ sum.) It holds for every ``n ≥ 2``, odd or even. The running sum adds a round-
 O(n ε max|F|) at most; the measured error against FFTW's ``RODFT00`` is below 1e-15 relative
 (``tests/numerics/test_dst1.py``).
 
-Layout: the kernels take the face buffer as a 3-D view ``b`` whose axis 1 is the transform
-axis (``n + 1`` faces, the walls at 0 and ``n``; :func:`transform_view` permutes the axes so
-that the innermost axis of the view stays the buffer's innermost one where it can), and
-C-contiguous real ``r`` of shape ``(O, n, I)`` and complex ``c`` of shape ``(O, n//2 + 1, I)``,
-the ``r2c`` along axis 1. The DST-I is its own inverse up to the factor ``2 n``, so one pair of
-kernels serves both directions; :func:`post_scale_pre` fuses the forward post-processing, the
-solve's spectral multiplier and the inverse's pre-processing in one pass over ``b``.
+Layouts. The kernels take the face buffer as a view ``b`` in one of two layouts, with the
+C-contiguous real ``r`` and complex ``c`` of the ``r2c`` (:func:`work_shapes`) in the same one:
+
+* *planes* (3-D, ``b`` of shape ``(O, n + 1, I)``, ``r`` ``(O, n, I)``, ``c`` ``(O, n//2 + 1, I)``,
+  the transform along axis 1): :func:`transform_view` permutes the buffer's axes so that the
+  transform axis is in the middle and the innermost axis of the view stays the buffer's innermost
+  one; the loops run over the ``I`` points of a plane ``o`` innermost, each line ``i`` of the
+  plane transformed at once, which suits a transform axis that is not the buffer's innermost
+  (u_x, u_y);
+* *lines* (2-D, ``b`` of shape ``(L, n + 1)``, ``r`` ``(L, n)``, ``c`` ``(L, n//2 + 1)``, the
+  transform along the contiguous axis 1): the transform axis is the buffer's innermost (u_z), the
+  buffer is taken as its ``L`` lines (``transform_view(buf, axis, lines=True)``), and the loops
+  run along each line, the running sum carried in a scalar. A plane view of such a buffer would
+  put a strided axis innermost (FFTW's 3-D plan was faster than that; docs/validation.md,
+  session 9); the 3-D indexing ``[o, j, 0]`` of a plane view with ``I = 1`` is twice as slow as
+  these 2-D kernels.
+
+The formulas are written once, as inlined scalar helpers (:func:`_pre_value`, :func:`_first`,
+:func:`_even`, :func:`_odd`) that both loop orders call, and both give the same numbers to the
+bit (the same operations on the same operands; ``tests/numerics/test_dst1.py``). The public
+kernels :func:`pre`, :func:`post` and :func:`post_scale_pre` pick the loop order from the view's
+dimension. The DST-I is its own inverse up to the factor ``2 n``, so one pair of kernels serves
+both directions; :func:`post_scale_pre` fuses the forward post-processing, the solve's spectral
+multiplier and the inverse's pre-processing in one pass over ``b`` (one plane or line at a time).
 """
 
 from __future__ import annotations
@@ -41,14 +58,26 @@ __all__ = ["PERMUTATIONS", "transform_view", "work_shapes", "weights", "pre", "p
 PERMUTATIONS = ((1, 0, 2), (0, 1, 2), (0, 2, 1))
 
 
-def transform_view(buf: np.ndarray, axis: int) -> np.ndarray:
-    """``buf`` (a face buffer, ``n + 1`` faces along ``axis``) with ``axis`` moved to axis 1."""
-    return buf.transpose(PERMUTATIONS[axis])
+def transform_view(buf: np.ndarray, axis: int, lines: bool = False) -> np.ndarray:
+    """``buf`` (a face buffer, ``n + 1`` faces along ``axis``) as the kernels' view: with ``axis``
+    moved to axis 1 (planes), or, with ``lines``, as the 2-D array of its lines along ``axis``,
+    which must then be the innermost axis of a C-contiguous ``buf`` (a view, not a copy)."""
+    if not lines:
+        return buf.transpose(PERMUTATIONS[axis])
+    if axis != buf.ndim - 1 or not buf.flags.c_contiguous:
+        raise ValueError("the lines layout needs the transform axis innermost in a C-contiguous buffer")
+    return buf.reshape(-1, buf.shape[-1])
 
 
-def work_shapes(face_shape, axis: int) -> tuple:
-    """Shapes ``(O, n, I)`` and ``(O, n//2 + 1, I)`` of the ``r2c`` buffers for ``axis``."""
-    o, m, i = (tuple(face_shape)[p] for p in PERMUTATIONS[axis])
+def work_shapes(face_shape, axis: int, lines: bool = False) -> tuple:
+    """Shapes of the ``r2c`` buffers for ``axis``: ``(O, n, I)`` and ``(O, n//2 + 1, I)`` (planes)
+    or ``(L, n)`` and ``(L, n//2 + 1)`` (lines, ``L`` the product of the other axes)."""
+    shape = tuple(face_shape)
+    if lines:
+        n = shape[axis] - 1
+        lines_ = int(np.prod(shape)) // shape[axis]
+        return (lines_, n), (lines_, n // 2 + 1)
+    o, m, i = (shape[p] for p in PERMUTATIONS[axis])
     n = m - 1
     return (o, n, i), (o, n // 2 + 1, i)
 
@@ -58,6 +87,32 @@ def weights(n: int) -> np.ndarray:
     return np.sin(np.pi * np.arange(n) / n)
 
 
+# ----------------------------------------------------------------- the formulas, once
+@njit(cache=True, inline="always")
+def _pre_value(s, p, q):
+    """``y_j`` from ``s = sin(π j / n)``, ``p = f_j``, ``q = f_{n−j}``."""
+    return s * (p + q) + 0.5 * (p - q)
+
+
+@njit(cache=True, inline="always")
+def _first(half, re):
+    """``factor · F_1`` from ``half = factor / 2`` and ``R_0``."""
+    return half * re
+
+
+@njit(cache=True, inline="always")
+def _even(factor, im):
+    """``factor · F_{2k}`` from ``Im c_k``."""
+    return -factor * im
+
+
+@njit(cache=True, inline="always")
+def _odd(prev, factor, re):
+    """``factor · F_{2k+1}`` from ``factor · F_{2k−1}`` and ``R_k``."""
+    return prev + factor * re
+
+
+# ----------------------------------------------------- planes: the points of a plane innermost
 @njit(cache=True, inline="always")
 def _pre_plane(b, r, w, o, n, n_i):
     """``r[o]`` ← the pre-processed interior faces of ``b[o]`` (see :func:`pre`)."""
@@ -66,9 +121,7 @@ def _pre_plane(b, r, w, o, n, n_i):
     for j in range(1, n):
         s = w[j]
         for i in range(n_i):
-            p = b[o, j, i]
-            q = b[o, n - j, i]
-            r[o, j, i] = s * (p + q) + 0.5 * (p - q)
+            r[o, j, i] = _pre_value(s, b[o, j, i], b[o, n - j, i])
 
 
 @njit(cache=True, inline="always")
@@ -77,39 +130,32 @@ def _post_plane(c, b, o, n, n_i, factor):
     the even ones from ``Im c``, the odd ones by the running sum of ``Re c``."""
     half = 0.5 * factor
     for i in range(n_i):
-        b[o, 1, i] = half * c[o, 0, i].real
+        b[o, 1, i] = _first(half, c[o, 0, i].real)
     for k in range(1, n // 2 + 1):
         if 2 * k <= n - 1:
             for i in range(n_i):
-                b[o, 2 * k, i] = -factor * c[o, k, i].imag
+                b[o, 2 * k, i] = _even(factor, c[o, k, i].imag)
         if 2 * k + 1 <= n - 1:
             for i in range(n_i):
-                b[o, 2 * k + 1, i] = b[o, 2 * k - 1, i] + factor * c[o, k, i].real
+                b[o, 2 * k + 1, i] = _odd(b[o, 2 * k - 1, i], factor, c[o, k, i].real)
 
 
 @njit(parallel=True, cache=True)
-def pre(b, r, w):
-    """``r[o, j, i] = w_j (f_j + f_{n−j}) + ½ (f_j − f_{n−j})`` with ``f_j = b[o, j, i]`` for the
-    interior faces ``j = 1 … n−1`` and ``r[o, 0, i] = 0`` (the wall faces of ``b`` are not read)."""
+def _pre_planes(b, r, w):
     n_o, n1, n_i = b.shape
     for o in prange(n_o):
         _pre_plane(b, r, w, o, n1 - 1, n_i)
 
 
 @njit(parallel=True, cache=True)
-def post(c, b, factor):
-    """Interior faces of ``b`` ← ``factor · F`` (``factor = 2``: FFTW's ``RODFT00``) from the
-    ``r2c`` ``c`` of :func:`pre`'s output; the wall faces of ``b`` are not written."""
+def _post_planes(c, b, factor):
     n_o, n1, n_i = b.shape
     for o in prange(n_o):
         _post_plane(c, b, o, n1 - 1, n_i, factor)
 
 
 @njit(parallel=True, cache=True)
-def post_scale_pre(c, b, s, r, w, factor):
-    """:func:`post` with ``factor``, times the multiplier ``s[o, k − 1, i]`` (the solve's
-    1/symbol in the view's order, ``n − 1`` along axis 1), then :func:`pre` of the result into
-    ``r``, one plane ``o`` at a time (the plane is still in cache for the second pass)."""
+def _post_scale_pre_planes(c, b, s, r, w, factor):
     n_o, n1, n_i = b.shape
     n = n1 - 1
     for o in prange(n_o):
@@ -118,3 +164,72 @@ def post_scale_pre(c, b, s, r, w, factor):
             for i in range(n_i):
                 b[o, k, i] *= s[o, k - 1, i]
         _pre_plane(b, r, w, o, n, n_i)
+
+
+# ------------------------------------------------------------ lines: along each line innermost
+@njit(cache=True, inline="always")
+def _pre_line(b, r, w, o, n):
+    """``r[o]`` ← the pre-processed interior faces of the line ``b[o]`` (see :func:`pre`)."""
+    r[o, 0] = 0.0
+    for j in range(1, n):
+        r[o, j] = _pre_value(w[j], b[o, j], b[o, n - j])
+
+
+@njit(cache=True, inline="always")
+def _post_line(c, b, o, n, factor, s, scaled):
+    """Interior faces of the line ``b[o]`` ← ``factor · F`` from ``c[o]`` (see :func:`post`),
+    times ``s[o, k − 1]`` at face ``k`` if ``scaled`` (a literal at every call, so the branch is
+    compiled away); the running sum is carried unscaled."""
+    odd = _first(0.5 * factor, c[o, 0].real)
+    b[o, 1] = odd * s[o, 0] if scaled else odd
+    for k in range(1, n // 2 + 1):
+        if 2 * k <= n - 1:
+            even = _even(factor, c[o, k].imag)
+            b[o, 2 * k] = even * s[o, 2 * k - 1] if scaled else even
+        if 2 * k + 1 <= n - 1:
+            odd = _odd(odd, factor, c[o, k].real)
+            b[o, 2 * k + 1] = odd * s[o, 2 * k] if scaled else odd
+
+
+@njit(parallel=True, cache=True)
+def _pre_lines(b, r, w):
+    n_o, n1 = b.shape
+    for o in prange(n_o):
+        _pre_line(b, r, w, o, n1 - 1)
+
+
+@njit(parallel=True, cache=True)
+def _post_lines(c, b, factor):
+    n_o, n1 = b.shape
+    for o in prange(n_o):
+        _post_line(c, b, o, n1 - 1, factor, b, False)
+
+
+@njit(parallel=True, cache=True)
+def _post_scale_pre_lines(c, b, s, r, w, factor):
+    n_o, n1 = b.shape
+    for o in prange(n_o):
+        _post_line(c, b, o, n1 - 1, factor, s, True)
+        _pre_line(b, r, w, o, n1 - 1)
+
+
+# ------------------------------------------------------------------------ the public kernels
+def pre(b, r, w):
+    """``r[…, j, …] = w_j (f_j + f_{n−j}) + ½ (f_j − f_{n−j})`` with ``f_j`` the face ``j`` of
+    ``b`` along its transform axis (axis 1), for the interior faces ``j = 1 … n−1``, and
+    ``r[…, 0, …] = 0`` (the wall faces of ``b`` are not read). Planes (3-D) or lines (2-D)."""
+    (_pre_planes if b.ndim == 3 else _pre_lines)(b, r, w)
+
+
+def post(c, b, factor):
+    """Interior faces of ``b`` ← ``factor · F`` (``factor = 2``: FFTW's ``RODFT00``) from the
+    ``r2c`` ``c`` of :func:`pre`'s output; the wall faces of ``b`` are not written."""
+    (_post_planes if b.ndim == 3 else _post_lines)(c, b, factor)
+
+
+def post_scale_pre(c, b, s, r, w, factor):
+    """:func:`post` with ``factor``, times the multiplier ``s`` (the solve's 1/symbol in the
+    view's order, ``n − 1`` along axis 1: ``s[o, k − 1, i]`` or ``s[o, k − 1]`` at face ``k``),
+    then :func:`pre` of the result into ``r``, one plane or line ``o`` at a time (it is still in
+    cache for the second pass)."""
+    (_post_scale_pre_planes if b.ndim == 3 else _post_scale_pre_lines)(c, b, s, r, w, factor)

@@ -138,10 +138,9 @@ BOUNDARIES = ("wall", "periodic")
 
 #: how a walled solver takes the DST-I of each velocity component along its own axis:
 #: ``"rfft"`` through a real DFT of ``n`` points (:mod:`vesiflow.numerics._dst1`), ``"fftw"``
-#: by FFTW's ``RODFT00`` inside the 3-D r2r plan, ``"auto"`` the first for u_x and u_y along
-#: an axis of at least :data:`DST1_MIN_CELLS` cells and the second otherwise and for u_z (whose
-#: own axis is the arrays' innermost: FFTW's ``RODFT00`` is cheapest there, and the real-DFT
-#: kernels' view of it is strided)
+#: by FFTW's ``RODFT00`` inside the 3-D r2r plan, ``"auto"`` the first along an axis of at
+#: least :data:`DST1_MIN_CELLS` cells and the second otherwise (u_x and u_y by the kernels'
+#: plane loops, u_z, whose own axis is the arrays' innermost, by their line loops)
 DST1_METHODS = ("auto", "rfft", "fftw")
 #: below this many cells the five calls of the real-DFT path cost more than they save (16³:
 #: 0.45 against 0.42 ms for the three solves; 24³: 1.55 against 1.76; bench/transforms.py)
@@ -737,12 +736,12 @@ class FluidSolver:
         ``"rfft"`` by a real DFT of ``n`` points with O(n) pre- and post-processing
         (:mod:`vesiflow.numerics._dst1`; FFTW's ``r2c`` has SIMD codelets, its ``RODFT00`` has
         none and works on the ``2 n``-point odd extension), the DST-II pair over the tangential
-        axes by FFTW; ``"fftw"``: one FFTW 3-D r2r plan per component and direction (the path
-        before); ``"auto"`` (default): ``"rfft"`` for u_x and u_y along axes of at least
-        :data:`DST1_MIN_CELLS` cells, ``"fftw"`` for u_z, whose own axis is the innermost (there
-        FFTW's ``RODFT00`` is at its cheapest and the kernels' view is strided: slower at 64³
-        to 128³, docs/validation.md), and for short axes. The same velocity to round-off
-        whichever (``tests/numerics/test_fluid.py``).
+        axes by FFTW; u_x and u_y by the kernels' plane loops, u_z, whose own axis is the
+        arrays' innermost, by their line loops (:mod:`vesiflow.numerics._dst1`, "Layouts");
+        ``"fftw"``: one FFTW 3-D r2r plan per component and direction (the path before);
+        ``"auto"`` (default): ``"rfft"`` along axes of at least :data:`DST1_MIN_CELLS` cells,
+        ``"fftw"`` along shorter ones. The same velocity to round-off whichever
+        (``tests/numerics/test_fluid.py``).
 
     Attributes
     ----------
@@ -780,7 +779,7 @@ class FluidSolver:
             raise ValueError(f"dst1 must be one of {DST1_METHODS}, got {dst1!r}")
         self.dst1 = dst1
         #: per component: its DST-I by a real DFT of n points (True) or by FFTW's 3-D r2r plan
-        self._rfft_axes = tuple(dst1 == "rfft" or (dst1 == "auto" and a < 2 and grid.shape[a] >= DST1_MIN_CELLS)
+        self._rfft_axes = tuple(dst1 == "rfft" or (dst1 == "auto" and grid.shape[a] >= DST1_MIN_CELLS)
                                 for a in range(3))
         self.rotational = bool(rotational)
         self.convection = bool(convection)
@@ -852,6 +851,7 @@ class FluidSolver:
         self._view = []
         self._eig = []
         self._rfft = {}
+        pool = {}
         dst1_work = []
         for a, shape in enumerate(self.face_shapes):
             buf = pyfftw.empty_aligned(shape, dtype=np.float64)
@@ -864,26 +864,35 @@ class FluidSolver:
                 dst1_work.append(None)
             else:
                 # the DST-II pair over the two tangential axes by FFTW, the DST-I along the
-                # component's own axis by a real DFT of n points (vesiflow.numerics._dst1); the
-                # r2c buffers and plan are shared by the components whose views have one shape
+                # component's own axis by a real DFT of n points (vesiflow.numerics._dst1): u_x
+                # and u_y as planes, u_z (its own axis the innermost) as lines. The r2c plan is
+                # shared by the components whose work arrays have one shape, and the memory of
+                # the work arrays by those whose arrays have one size (one set on a cube, the
+                # components being solved one after the other)
                 tang = tuple(b for b in range(3) if b != a)
                 self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, tang, ["FFTW_RODFT10"] * 2)
                 self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, tang, ["FFTW_RODFT01"] * 2)
-                rshape, cshape = _dst1.work_shapes(shape, a)
+                lines = a == 2
+                rshape, cshape = _dst1.work_shapes(shape, a, lines)
                 if rshape not in self._rfft:
-                    r = pyfftw.empty_aligned(rshape, dtype=np.float64)
-                    c = pyfftw.empty_aligned(cshape, dtype=np.complex128)
+                    sizes = (math.prod(rshape), math.prod(cshape))
+                    if sizes not in pool:
+                        pool[sizes] = (pyfftw.empty_aligned(sizes[0], dtype=np.float64),
+                                       pyfftw.empty_aligned(sizes[1], dtype=np.complex128))
+                    r, c = pool[sizes][0].reshape(rshape), pool[sizes][1].reshape(cshape)
                     key = f"dst1_r2c_{len(self._rfft)}"
                     self._rfft[rshape] = (r, c, self._plan(key, r, c, (1,), "FFTW_FORWARD"))
                     r[...] = 0.0
-                dst1_work.append((_dst1.transform_view(buf, a), *self._rfft[rshape], _dst1.weights(n[a])))
+                dst1_work.append((_dst1.transform_view(buf, a, lines), *self._rfft[rshape],
+                                  _dst1.weights(n[a])))
             buf[...] = 0.0
             self._buf.append(buf)
             self._view.append(view)
             self._eig.append(tuple(
                 _r2r.eig_dst1(n[b], h[b]) if b == a else _r2r.eig_dst2(n[b], h[b]) for b in range(3)))
         self._offsets = tuple(tuple(int(b == a) for b in range(3)) for a in range(3))
-        #: per component on the real-DFT path: the buffer's DST-I view, the r2c buffers and plan,
+        #: per component on the real-DFT path: the buffer's DST-I view (planes, 3-D, or lines,
+        #: 2-D: vesiflow.numerics._dst1), the r2c buffers and plan,
         #: the weights (None for a component on FFTW's 3-D plan)
         self._dst1_work = tuple(dst1_work)
         self._pbuf = pyfftw.empty_aligned(self.shape, dtype=np.float64)
@@ -1007,8 +1016,9 @@ class FluidSolver:
         hit = self._symbols.get(("dst1", a))
         if hit is not None and hit[0] == key:
             return hit[1]
-        s = np.ascontiguousarray(_dst1.transform_view(
-            self._symbol(a, self._eig[a], alpha, c5, c3, k3, k1), a))
+        s = self._symbol(a, self._eig[a], alpha, c5, c3, k3, k1)
+        s = s.reshape(-1, s.shape[-1]) if self._dst1_work[a][0].ndim == 2 else \
+            np.ascontiguousarray(_dst1.transform_view(s, a))
         self._symbols.pop(a)  # only the view's order is kept on this path
         self._symbols[("dst1", a)] = (key, s)
         return s
