@@ -17,6 +17,7 @@ import stat
 
 import numpy as np
 import pytest
+from numba import njit
 
 from vesiflow.grid import Grid
 from vesiflow.numerics import _r2r
@@ -838,3 +839,121 @@ def test_subtract_scaled(rng):
     assert math.isnan(F.subtract_scaled(got, w, 0.0))
     with pytest.raises(ValueError, match="C-contiguous"):
         F.subtract_scaled((u[0][:, ::2],), (w[0][:, ::2],), 1.0)
+
+
+# ================================================ the right-hand side against the stored products
+@njit
+def _rhs_wall_stored(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz,
+              cx, cy, cz, exy, exz, eyz):
+    """The right-hand-side kernel of the walled step before session 11 (kept here as the
+    reference): the squared centre averages and the edge products of the convection stored in
+    six scratch arrays (``cx, cy, cz`` cell-centred, ``exy, exz, eyz`` edges, zero on the wall
+    edges), then differenced on the faces."""
+    nx, ny, nz = p.shape
+    conv = re_conv != 0.0
+    if conv:
+        for i in range(nx):
+            for j in range(ny):
+                for k in range(nz):
+                    left = ux[i, j, k] if i > 0 else 0.0
+                    right = ux[i + 1, j, k] if i + 1 < nx else 0.0
+                    c = 0.5 * (left + right)
+                    cx[i, j, k] = c * c
+                    left = uy[i, j, k] if j > 0 else 0.0
+                    right = uy[i, j + 1, k] if j + 1 < ny else 0.0
+                    c = 0.5 * (left + right)
+                    cy[i, j, k] = c * c
+                for k in range(1, nz - 1):
+                    c = 0.5 * (uz[i, j, k] + uz[i, j, k + 1])
+                    cz[i, j, k] = c * c
+                c = 0.5 * uz[i, j, 1] if nz > 1 else 0.0
+                cz[i, j, 0] = c * c
+                if nz > 1:
+                    c = 0.5 * uz[i, j, nz - 1]
+                    cz[i, j, nz - 1] = c * c
+        for i in range(1, nx + 1):
+            for j in range(ny + 1):
+                if i < nx and 0 < j < ny:       # edge (x face i, y face j)
+                    for k in range(nz):
+                        exy[i, j, k] = 0.25 * (ux[i, j - 1, k] + ux[i, j, k]) * (uy[i - 1, j, k] + uy[i, j, k])
+                if i < nx and j < ny:           # edge (x face i, z face k)
+                    for k in range(1, nz):
+                        exz[i, j, k] = 0.25 * (ux[i, j, k - 1] + ux[i, j, k]) * (uz[i - 1, j, k] + uz[i, j, k])
+                if 0 < j < ny:                  # edge (y face j, z face k) of cell column i - 1
+                    for k in range(1, nz):
+                        eyz[i - 1, j, k] = (0.25 * (uy[i - 1, j, k - 1] + uy[i - 1, j, k])
+                                            * (uz[i - 1, j - 1, k] + uz[i - 1, j, k]))
+    # ---------------------------------------------------------------- x faces
+    for i in range(1, nx):
+        for j in range(ny):
+            for k in range(nz):
+                n = 0.0
+                if conv:
+                    n = (cx[i, j, k] - cx[i - 1, j, k]) * ihx
+                    n += (exy[i, j + 1, k] - exy[i, j, k]) * ihy
+                    n += (exz[i, j, k + 1] - exz[i, j, k]) * ihz
+                if centred:
+                    f = 0.5 * (fcen[0, i - 1, j, k] + fcen[0, i, j, k])
+                else:
+                    f = fx[i, j, k]
+                bx[i, j, k] = alpha * ux[i, j, k] + f - (p[i, j, k] - p[i - 1, j, k]) * ihx - re_conv * n
+    # ---------------------------------------------------------------- y faces
+    for i in range(nx):
+        for j in range(1, ny):
+            for k in range(nz):
+                n = 0.0
+                if conv:
+                    n = (cy[i, j, k] - cy[i, j - 1, k]) * ihy
+                    n += (exy[i + 1, j, k] - exy[i, j, k]) * ihx
+                    n += (eyz[i, j, k + 1] - eyz[i, j, k]) * ihz
+                if centred:
+                    f = 0.5 * (fcen[1, i, j - 1, k] + fcen[1, i, j, k])
+                else:
+                    f = fy[i, j, k]
+                by[i, j, k] = alpha * uy[i, j, k] + f - (p[i, j, k] - p[i, j - 1, k]) * ihy - re_conv * n
+    # ---------------------------------------------------------------- z faces
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(1, nz):
+                n = 0.0
+                if conv:
+                    n = (cz[i, j, k] - cz[i, j, k - 1]) * ihz
+                    n += (exz[i + 1, j, k] - exz[i, j, k]) * ihx
+                    n += (eyz[i, j + 1, k] - eyz[i, j, k]) * ihy
+                if centred:
+                    f = 0.5 * (fcen[2, i, j, k - 1] + fcen[2, i, j, k])
+                else:
+                    f = fz[i, j, k]
+                bz[i, j, k] = alpha * uz[i, j, k] + f - (p[i, j, k] - p[i, j, k - 1]) * ihz - re_conv * n
+
+
+@pytest.mark.parametrize("shape", [(12, 10, 14), (9, 13, 8), (16, 16, 16)])
+def test_rhs_wall_is_the_stored_products_kernel(shape, rng):
+    """The walled step's right-hand side ``α u + f − G p − Re N(u)`` with the convection's
+    products formed where they are used (:func:`fluid._rhs_wall`) is the kernel that stored them
+    in scratch arrays (the path before, kept above), bit for bit: the same products and sums in
+    the same order. Random velocity with garbage on the wall faces (read as 0 by both), the force
+    cell-centred and on the faces, the convection on and off; the wall faces of the output are
+    not written."""
+    g = Grid(shape)
+    nx, ny, nz = shape
+    u = tuple(rng.standard_normal(s) for s in F.face_shapes(g))
+    p = rng.standard_normal(shape)
+    fcen = rng.standard_normal((3,) + shape)
+    ffaces = tuple(rng.standard_normal(s) for s in F.face_shapes(g))
+    ih = tuple(1.0 / h for h in g.spacing)
+    dummy = np.zeros((1, 1, 1))
+    for centred in (True, False):
+        for re_conv in (0.0, 0.3):
+            force = (fcen, dummy, dummy, dummy) if centred else (dummy.reshape(1, 1, 1, 1), *ffaces)
+            new = tuple(np.full(s, 7.0) for s in F.face_shapes(g))
+            old = tuple(np.full(s, 7.0) for s in F.face_shapes(g))
+            scratch = (np.empty(shape), np.empty(shape), np.empty(shape), np.zeros((nx + 1, ny + 1, nz)),
+                       np.zeros((nx + 1, ny, nz + 1)), np.zeros((nx, ny + 1, nz + 1)))
+            F._rhs_wall(*u, *force, centred, p, 40.0, re_conv, *ih, *new)
+            _rhs_wall_stored(*u, *force, centred, p, 40.0, re_conv, *ih, *old, *scratch)
+            for a in range(3):
+                assert np.array_equal(new[a], old[a])
+                walls = [slice(None)] * 3
+                walls[a] = [0, -1]
+                assert np.all(new[a][tuple(walls)] == 7.0)

@@ -461,64 +461,54 @@ def _mul_sep(a, s, o0, o1, o2):
                 a[o0 + i, o1 + j, o2 + k] *= s[i, j, k]
 
 
+@njit(cache=True, inline="always")
+def _sq_avg(a, b):
+    """``((a + b) / 2)²``: the squared cell-centre average of a face component (``a``, ``b`` its
+    two faces; 0.0 for a wall face)."""
+    c = 0.5 * (a + b)
+    return c * c
+
+
+@njit(cache=True, inline="always")
+def _edge(a, b, c, d):
+    """``ū_a ū_b`` on an edge: ``(a + b)/2`` (u_a averaged along b) times ``(c + d)/2`` (u_b
+    averaged along a), as ``0.25 (a + b) (c + d)``."""
+    return 0.25 * (a + b) * (c + d)
+
+
 @njit(parallel=True, cache=True)
-def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz,
-              cx, cy, cz, exy, exz, eyz):
+def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz):
     """Interior faces of ``b = α u + f − G p − re_conv · N(u)`` (wall faces of ``b`` untouched).
 
     ``u`` face arrays whose wall values are ignored (read as 0); the force either cell-centred
     (``fcen``, (3, nx, ny, nz), averaged to the faces) when ``centred`` or on the faces
-    (``fx, fy, fz``). ``N`` is the divergence-form MAC convection of :func:`convection`: its
-    products are formed once each, the squared centre averages ``c_a = ū_a²`` (``cx, cy, cz``,
-    cell-centred) and the edge products ``e_ab = ū_a ū_b`` (``exy`` of shape (nx+1, ny+1, nz),
-    ``exz``, ``eyz`` alike, whose wall edges must hold 0: only interior edges are written),
-    then differenced on the faces without a branch in the inner loops. Scratch arrays of the
-    solver; the result is the point-by-point evaluation's bit for bit (the same products and
-    sums in the same order).
+    (``fx, fy, fz``). ``N`` is the divergence-form MAC convection of :func:`convection`: at each
+    face the difference of the squared centre averages ``ū_a²`` (:func:`_sq_avg`) of the two
+    cells along its axis and of the edge products ``ū_a ū_b`` (:func:`_edge`) of its four edges,
+    the products formed where they are used (each twice, by the two faces that share it) instead
+    of stored in six scratch arrays and read back: one pass over the velocity, without 25 MB of
+    scratch traffic at 64³. On a wall edge (one factor a wall-normal velocity) the product is 0,
+    and a wall face in a centre average is 0.0. The result is the point-by-point evaluation's
+    bit for bit (the same products and sums in the same order; ``tests/numerics/test_fluid.py``
+    compares it with the kernel that stored the products).
     """
     nx, ny, nz = p.shape
     conv = re_conv != 0.0
-    if conv:
-        for i in prange(nx):
-            for j in range(ny):
-                for k in range(nz):
-                    left = ux[i, j, k] if i > 0 else 0.0
-                    right = ux[i + 1, j, k] if i + 1 < nx else 0.0
-                    c = 0.5 * (left + right)
-                    cx[i, j, k] = c * c
-                    left = uy[i, j, k] if j > 0 else 0.0
-                    right = uy[i, j + 1, k] if j + 1 < ny else 0.0
-                    c = 0.5 * (left + right)
-                    cy[i, j, k] = c * c
-                for k in range(1, nz - 1):
-                    c = 0.5 * (uz[i, j, k] + uz[i, j, k + 1])
-                    cz[i, j, k] = c * c
-                c = 0.5 * uz[i, j, 1] if nz > 1 else 0.0
-                cz[i, j, 0] = c * c
-                if nz > 1:
-                    c = 0.5 * uz[i, j, nz - 1]
-                    cz[i, j, nz - 1] = c * c
-        for i in prange(1, nx + 1):
-            for j in range(ny + 1):
-                if i < nx and 0 < j < ny:       # edge (x face i, y face j)
-                    for k in range(nz):
-                        exy[i, j, k] = 0.25 * (ux[i, j - 1, k] + ux[i, j, k]) * (uy[i - 1, j, k] + uy[i, j, k])
-                if i < nx and j < ny:           # edge (x face i, z face k)
-                    for k in range(1, nz):
-                        exz[i, j, k] = 0.25 * (ux[i, j, k - 1] + ux[i, j, k]) * (uz[i - 1, j, k] + uz[i, j, k])
-                if 0 < j < ny:                  # edge (y face j, z face k) of cell column i - 1
-                    for k in range(1, nz):
-                        eyz[i - 1, j, k] = (0.25 * (uy[i - 1, j, k - 1] + uy[i - 1, j, k])
-                                            * (uz[i - 1, j - 1, k] + uz[i - 1, j, k]))
     # ---------------------------------------------------------------- x faces
     for i in prange(1, nx):
         for j in range(ny):
             for k in range(nz):
                 n = 0.0
                 if conv:
-                    n = (cx[i, j, k] - cx[i - 1, j, k]) * ihx
-                    n += (exy[i, j + 1, k] - exy[i, j, k]) * ihy
-                    n += (exz[i, j, k + 1] - exz[i, j, k]) * ihz
+                    cp = _sq_avg(ux[i, j, k], ux[i + 1, j, k] if i + 1 < nx else 0.0)
+                    cm = _sq_avg(ux[i - 1, j, k] if i > 1 else 0.0, ux[i, j, k])
+                    yp = _edge(ux[i, j, k], ux[i, j + 1, k], uy[i - 1, j + 1, k], uy[i, j + 1, k]) if j + 1 < ny else 0.0
+                    ym = _edge(ux[i, j - 1, k], ux[i, j, k], uy[i - 1, j, k], uy[i, j, k]) if j > 0 else 0.0
+                    zp = _edge(ux[i, j, k], ux[i, j, k + 1], uz[i - 1, j, k + 1], uz[i, j, k + 1]) if k + 1 < nz else 0.0
+                    zm = _edge(ux[i, j, k - 1], ux[i, j, k], uz[i - 1, j, k], uz[i, j, k]) if k > 0 else 0.0
+                    n = (cp - cm) * ihx
+                    n += (yp - ym) * ihy
+                    n += (zp - zm) * ihz
                 if centred:
                     f = 0.5 * (fcen[0, i - 1, j, k] + fcen[0, i, j, k])
                 else:
@@ -530,9 +520,15 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
             for k in range(nz):
                 n = 0.0
                 if conv:
-                    n = (cy[i, j, k] - cy[i, j - 1, k]) * ihy
-                    n += (exy[i + 1, j, k] - exy[i, j, k]) * ihx
-                    n += (eyz[i, j, k + 1] - eyz[i, j, k]) * ihz
+                    cp = _sq_avg(uy[i, j, k], uy[i, j + 1, k] if j + 1 < ny else 0.0)
+                    cm = _sq_avg(uy[i, j - 1, k] if j > 1 else 0.0, uy[i, j, k])
+                    xp = _edge(ux[i + 1, j - 1, k], ux[i + 1, j, k], uy[i, j, k], uy[i + 1, j, k]) if i + 1 < nx else 0.0
+                    xm = _edge(ux[i, j - 1, k], ux[i, j, k], uy[i - 1, j, k], uy[i, j, k]) if i > 0 else 0.0
+                    zp = _edge(uy[i, j, k], uy[i, j, k + 1], uz[i, j - 1, k + 1], uz[i, j, k + 1]) if k + 1 < nz else 0.0
+                    zm = _edge(uy[i, j, k - 1], uy[i, j, k], uz[i, j - 1, k], uz[i, j, k]) if k > 0 else 0.0
+                    n = (cp - cm) * ihy
+                    n += (xp - xm) * ihx
+                    n += (zp - zm) * ihz
                 if centred:
                     f = 0.5 * (fcen[1, i, j - 1, k] + fcen[1, i, j, k])
                 else:
@@ -544,9 +540,15 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
             for k in range(1, nz):
                 n = 0.0
                 if conv:
-                    n = (cz[i, j, k] - cz[i, j, k - 1]) * ihz
-                    n += (exz[i + 1, j, k] - exz[i, j, k]) * ihx
-                    n += (eyz[i, j + 1, k] - eyz[i, j, k]) * ihy
+                    cp = _sq_avg(uz[i, j, k], uz[i, j, k + 1] if k + 1 < nz else 0.0)
+                    cm = _sq_avg(uz[i, j, k - 1] if k > 1 else 0.0, uz[i, j, k])
+                    xp = _edge(ux[i + 1, j, k - 1], ux[i + 1, j, k], uz[i, j, k], uz[i + 1, j, k]) if i + 1 < nx else 0.0
+                    xm = _edge(ux[i, j, k - 1], ux[i, j, k], uz[i - 1, j, k], uz[i, j, k]) if i > 0 else 0.0
+                    yp = _edge(uy[i, j + 1, k - 1], uy[i, j + 1, k], uz[i, j, k], uz[i, j + 1, k]) if j + 1 < ny else 0.0
+                    ym = _edge(uy[i, j, k - 1], uy[i, j, k], uz[i, j - 1, k], uz[i, j, k]) if j > 0 else 0.0
+                    n = (cp - cm) * ihz
+                    n += (xp - xm) * ihx
+                    n += (yp - ym) * ihy
                 if centred:
                     f = 0.5 * (fcen[2, i, j, k - 1] + fcen[2, i, j, k])
                 else:
@@ -1186,10 +1188,10 @@ class FluidSolver:
             dummy = self._dummy()
             if fcen is not None:
                 _rhs_wall(u[0], u[1], u[2], fcen, dummy, dummy, dummy, True, p, alpha, re_conv,
-                          ihx, ihy, ihz, bx, by, bz, *self._conv_scratch())
+                          ihx, ihy, ihz, bx, by, bz)
             else:
                 _rhs_wall(u[0], u[1], u[2], dummy.reshape(1, 1, 1, 1), ffaces[0], ffaces[1], ffaces[2],
-                          False, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz, *self._conv_scratch())
+                          False, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz)
             timer.lap("rhs")
             self._helmholtz_inplace(alpha, *self._stab_dt)
             timer.lap("helmholtz")
@@ -1201,17 +1203,6 @@ class FluidSolver:
             timer.lap("correction")
         else:
             self._step_periodic(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer)
-
-    def _conv_scratch(self):
-        """Scratch of :func:`_rhs_wall`: three cell-centred arrays and the three edge arrays
-        (zero on the wall edges, which the kernel never writes), made on first use."""
-        z = getattr(self, "_cs", None)
-        if z is None:
-            nx, ny, nz = self.shape
-            z = self._cs = (np.empty(self.shape), np.empty(self.shape), np.empty(self.shape),
-                            np.zeros((nx + 1, ny + 1, nz)), np.zeros((nx + 1, ny, nz + 1)),
-                            np.zeros((nx, ny + 1, nz + 1)))
-        return z
 
     def _zero_faces(self):
         z = getattr(self, "_zf", None)
