@@ -162,3 +162,41 @@ def test_layout():
     assert _dst1.work_shapes((4, 6, 9), 2) == ((4, 8, 6), (4, 5, 6))
     assert _dst1.work_shapes((4, 6, 9), 2, lines=True) == ((24, 8), (24, 5))
     assert np.allclose(_dst1.weights(4), [0.0, np.sqrt(0.5), 1.0, np.sqrt(0.5)], rtol=0, atol=1e-15)
+
+
+def _post_reference(c, n, factor):
+    """The post-processing in NumPy along the last axis of ``c`` (``(…, n//2 + 1)``): the even
+    faces from ``Im c``, the odd ones by ``np.cumsum`` of ``Re c`` (a sequential sum, so the
+    same additions in the same order as a running sum), ``(…, n − 1)`` faces 1 … n−1."""
+    out = np.empty(c.shape[:-1] + (n - 1,))
+    evens = np.arange(2, n, 2)
+    out[..., evens - 1] = -factor * c[..., evens // 2].imag
+    odds = np.arange(1, n, 2)
+    terms = factor * c[..., : odds.size].real
+    terms[..., 0] = 0.5 * factor * c[..., 0].real
+    out[..., odds - 1] = np.cumsum(terms, axis=-1)
+    return out
+
+
+@pytest.mark.parametrize("n", [2, 3, 8, 9, 64])
+def test_post_is_the_running_sum(n, rng):
+    """post and post × multiplier, in both layouts, equal a NumPy evaluation of the formulas bit
+    for bit (:func:`_post_reference`, the product with the multiplier taken after the sum):
+    the scratch row of the plane loops and the scalar of the line loops carry the same sum."""
+    n_lines, factor = 6, 2.0
+    spec = rng.standard_normal((n_lines, n // 2 + 1)) + 1j * rng.standard_normal((n_lines, n // 2 + 1))
+    s = rng.uniform(0.5, 2.0, (n_lines, n - 1))
+    ref = _post_reference(spec, n, factor)
+    w = _dst1.weights(n)
+    for lines in (True, False):
+        def lay(a):
+            return a if lines else np.ascontiguousarray(a.T)[None]
+
+        def back(a):
+            return a if lines else a[0].T
+        b = lay(np.zeros((n_lines, n + 1)))
+        _dst1.post(lay(spec), b, factor)
+        assert np.array_equal(back(b)[:, 1:-1], ref)
+        r = lay(np.zeros((n_lines, n)))
+        _dst1.post_scale_pre(lay(spec), b, lay(s), r, w, factor)
+        assert np.array_equal(back(b)[:, 1:-1], ref * s)

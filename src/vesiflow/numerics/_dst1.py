@@ -32,7 +32,9 @@ C-contiguous real ``r`` and complex ``c`` of the ``r2c`` (:func:`work_shapes`) i
 * *lines* (2-D, ``b`` of shape ``(L, n + 1)``, ``r`` ``(L, n)``, ``c`` ``(L, n//2 + 1)``, the
   transform along the contiguous axis 1): the transform axis is the buffer's innermost (u_z), the
   buffer is taken as its ``L`` lines (``transform_view(buf, axis, lines=True)``), and the loops
-  run along each line, the running sum carried in a scalar. A plane view of such a buffer would
+  run along each line, the running sum carried in a scalar (in a scratch row for the planes),
+  and the multiplier of :func:`post_scale_pre` applied as each face is written. A plane view of
+  such a buffer would
   put a strided axis innermost (FFTW's 3-D plan was faster than that; docs/validation.md,
   session 9); the 3-D indexing ``[o, j, 0]`` of a plane view with ``I = 1`` is twice as slow as
   these 2-D kernels.
@@ -125,19 +127,26 @@ def _pre_plane(b, r, w, o, n, n_i):
 
 
 @njit(cache=True, inline="always")
-def _post_plane(c, b, o, n, n_i, factor):
+def _post_plane(c, b, o, n, n_i, factor, s, scaled, odd):
     """Interior faces of ``b[o]`` ← ``factor · F`` from the ``r2c`` ``c[o]`` (see :func:`post`):
-    the even ones from ``Im c``, the odd ones by the running sum of ``Re c``."""
+    the even ones from ``Im c``, the odd ones by the running sum of ``Re c``, carried unscaled
+    in the row ``odd`` (length ``n_i``, scratch); times ``s[o, k − 1, i]`` at face ``k`` if
+    ``scaled`` (a literal at every call, so the branch is compiled away)."""
     half = 0.5 * factor
     for i in range(n_i):
-        b[o, 1, i] = _first(half, c[o, 0, i].real)
+        v = _first(half, c[o, 0, i].real)
+        odd[i] = v
+        b[o, 1, i] = v * s[o, 0, i] if scaled else v
     for k in range(1, n // 2 + 1):
         if 2 * k <= n - 1:
             for i in range(n_i):
-                b[o, 2 * k, i] = _even(factor, c[o, k, i].imag)
+                e = _even(factor, c[o, k, i].imag)
+                b[o, 2 * k, i] = e * s[o, 2 * k - 1, i] if scaled else e
         if 2 * k + 1 <= n - 1:
             for i in range(n_i):
-                b[o, 2 * k + 1, i] = _odd(b[o, 2 * k - 1, i], factor, c[o, k, i].real)
+                v = _odd(odd[i], factor, c[o, k, i].real)
+                odd[i] = v
+                b[o, 2 * k + 1, i] = v * s[o, 2 * k, i] if scaled else v
 
 
 @njit(parallel=True, cache=True)
@@ -151,7 +160,8 @@ def _pre_planes(b, r, w):
 def _post_planes(c, b, factor):
     n_o, n1, n_i = b.shape
     for o in prange(n_o):
-        _post_plane(c, b, o, n1 - 1, n_i, factor)
+        odd = np.empty(n_i)
+        _post_plane(c, b, o, n1 - 1, n_i, factor, b, False, odd)
 
 
 @njit(parallel=True, cache=True)
@@ -159,10 +169,8 @@ def _post_scale_pre_planes(c, b, s, r, w, factor):
     n_o, n1, n_i = b.shape
     n = n1 - 1
     for o in prange(n_o):
-        _post_plane(c, b, o, n, n_i, factor)
-        for k in range(1, n):
-            for i in range(n_i):
-                b[o, k, i] *= s[o, k - 1, i]
+        odd = np.empty(n_i)
+        _post_plane(c, b, o, n, n_i, factor, s, True, odd)
         _pre_plane(b, r, w, o, n, n_i)
 
 
