@@ -502,9 +502,11 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
                 if conv:
                     cp = _sq_avg(ux[i, j, k], ux[i + 1, j, k] if i + 1 < nx else 0.0)
                     cm = _sq_avg(ux[i - 1, j, k] if i > 1 else 0.0, ux[i, j, k])
-                    yp = _edge(ux[i, j, k], ux[i, j + 1, k], uy[i - 1, j + 1, k], uy[i, j + 1, k]) if j + 1 < ny else 0.0
+                    yp = (_edge(ux[i, j, k], ux[i, j + 1, k], uy[i - 1, j + 1, k], uy[i, j + 1, k])
+                          if j + 1 < ny else 0.0)
                     ym = _edge(ux[i, j - 1, k], ux[i, j, k], uy[i - 1, j, k], uy[i, j, k]) if j > 0 else 0.0
-                    zp = _edge(ux[i, j, k], ux[i, j, k + 1], uz[i - 1, j, k + 1], uz[i, j, k + 1]) if k + 1 < nz else 0.0
+                    zp = (_edge(ux[i, j, k], ux[i, j, k + 1], uz[i - 1, j, k + 1], uz[i, j, k + 1])
+                          if k + 1 < nz else 0.0)
                     zm = _edge(ux[i, j, k - 1], ux[i, j, k], uz[i - 1, j, k], uz[i, j, k]) if k > 0 else 0.0
                     n = (cp - cm) * ihx
                     n += (yp - ym) * ihy
@@ -522,9 +524,11 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
                 if conv:
                     cp = _sq_avg(uy[i, j, k], uy[i, j + 1, k] if j + 1 < ny else 0.0)
                     cm = _sq_avg(uy[i, j - 1, k] if j > 1 else 0.0, uy[i, j, k])
-                    xp = _edge(ux[i + 1, j - 1, k], ux[i + 1, j, k], uy[i, j, k], uy[i + 1, j, k]) if i + 1 < nx else 0.0
+                    xp = (_edge(ux[i + 1, j - 1, k], ux[i + 1, j, k], uy[i, j, k], uy[i + 1, j, k])
+                          if i + 1 < nx else 0.0)
                     xm = _edge(ux[i, j - 1, k], ux[i, j, k], uy[i - 1, j, k], uy[i, j, k]) if i > 0 else 0.0
-                    zp = _edge(uy[i, j, k], uy[i, j, k + 1], uz[i, j - 1, k + 1], uz[i, j, k + 1]) if k + 1 < nz else 0.0
+                    zp = (_edge(uy[i, j, k], uy[i, j, k + 1], uz[i, j - 1, k + 1], uz[i, j, k + 1])
+                          if k + 1 < nz else 0.0)
                     zm = _edge(uy[i, j, k - 1], uy[i, j, k], uz[i, j - 1, k], uz[i, j, k]) if k > 0 else 0.0
                     n = (cp - cm) * ihy
                     n += (xp - xm) * ihx
@@ -542,9 +546,11 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
                 if conv:
                     cp = _sq_avg(uz[i, j, k], uz[i, j, k + 1] if k + 1 < nz else 0.0)
                     cm = _sq_avg(uz[i, j, k - 1] if k > 1 else 0.0, uz[i, j, k])
-                    xp = _edge(ux[i + 1, j, k - 1], ux[i + 1, j, k], uz[i, j, k], uz[i + 1, j, k]) if i + 1 < nx else 0.0
+                    xp = (_edge(ux[i + 1, j, k - 1], ux[i + 1, j, k], uz[i, j, k], uz[i + 1, j, k])
+                          if i + 1 < nx else 0.0)
                     xm = _edge(ux[i, j, k - 1], ux[i, j, k], uz[i - 1, j, k], uz[i, j, k]) if i > 0 else 0.0
-                    yp = _edge(uy[i, j + 1, k - 1], uy[i, j + 1, k], uz[i, j, k], uz[i, j + 1, k]) if j + 1 < ny else 0.0
+                    yp = (_edge(uy[i, j + 1, k - 1], uy[i, j + 1, k], uz[i, j, k], uz[i, j + 1, k])
+                          if j + 1 < ny else 0.0)
                     ym = _edge(uy[i, j, k - 1], uy[i, j, k], uz[i, j - 1, k], uz[i, j, k]) if j > 0 else 0.0
                     n = (cp - cm) * ihz
                     n += (xp - xm) * ihx
