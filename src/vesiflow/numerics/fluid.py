@@ -138,10 +138,9 @@ BOUNDARIES = ("wall", "periodic")
 
 #: how a walled solver takes the DST-I of each velocity component along its own axis:
 #: ``"rfft"`` through a real DFT of ``n`` points (:mod:`vesiflow.numerics._dst1`), ``"fftw"``
-#: by FFTW's ``RODFT00`` inside the 3-D r2r plan, ``"auto"`` the first for u_x and u_y along
-#: an axis of at least :data:`DST1_MIN_CELLS` cells and the second otherwise and for u_z (whose
-#: own axis is the arrays' innermost: FFTW's ``RODFT00`` is cheapest there, and the real-DFT
-#: kernels' view of it is strided)
+#: by FFTW's ``RODFT00`` inside the 3-D r2r plan, ``"auto"`` the first along an axis of at
+#: least :data:`DST1_MIN_CELLS` cells and the second otherwise (u_x and u_y by the kernels'
+#: plane loops, u_z, whose own axis is the arrays' innermost, by their line loops)
 DST1_METHODS = ("auto", "rfft", "fftw")
 #: below this many cells the five calls of the real-DFT path cost more than they save (16³:
 #: 0.45 against 0.42 ms for the three solves; 24³: 1.55 against 1.76; bench/transforms.py)
@@ -462,64 +461,56 @@ def _mul_sep(a, s, o0, o1, o2):
                 a[o0 + i, o1 + j, o2 + k] *= s[i, j, k]
 
 
+@njit(cache=True, inline="always")
+def _sq_avg(a, b):
+    """``((a + b) / 2)²``: the squared cell-centre average of a face component (``a``, ``b`` its
+    two faces; 0.0 for a wall face)."""
+    c = 0.5 * (a + b)
+    return c * c
+
+
+@njit(cache=True, inline="always")
+def _edge(a, b, c, d):
+    """``ū_a ū_b`` on an edge: ``(a + b)/2`` (u_a averaged along b) times ``(c + d)/2`` (u_b
+    averaged along a), as ``0.25 (a + b) (c + d)``."""
+    return 0.25 * (a + b) * (c + d)
+
+
 @njit(parallel=True, cache=True)
-def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz,
-              cx, cy, cz, exy, exz, eyz):
+def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz):
     """Interior faces of ``b = α u + f − G p − re_conv · N(u)`` (wall faces of ``b`` untouched).
 
     ``u`` face arrays whose wall values are ignored (read as 0); the force either cell-centred
     (``fcen``, (3, nx, ny, nz), averaged to the faces) when ``centred`` or on the faces
-    (``fx, fy, fz``). ``N`` is the divergence-form MAC convection of :func:`convection`: its
-    products are formed once each, the squared centre averages ``c_a = ū_a²`` (``cx, cy, cz``,
-    cell-centred) and the edge products ``e_ab = ū_a ū_b`` (``exy`` of shape (nx+1, ny+1, nz),
-    ``exz``, ``eyz`` alike, whose wall edges must hold 0: only interior edges are written),
-    then differenced on the faces without a branch in the inner loops. Scratch arrays of the
-    solver; the result is the point-by-point evaluation's bit for bit (the same products and
-    sums in the same order).
+    (``fx, fy, fz``). ``N`` is the divergence-form MAC convection of :func:`convection`: at each
+    face the difference of the squared centre averages ``ū_a²`` (:func:`_sq_avg`) of the two
+    cells along its axis and of the edge products ``ū_a ū_b`` (:func:`_edge`) of its four edges,
+    the products formed where they are used (each twice, by the two faces that share it) instead
+    of stored in six scratch arrays and read back: one pass over the velocity, without 25 MB of
+    scratch traffic at 64³. On a wall edge (one factor a wall-normal velocity) the product is 0,
+    and a wall face in a centre average is 0.0. The result is the point-by-point evaluation's
+    bit for bit (the same products and sums in the same order; ``tests/numerics/test_fluid.py``
+    compares it with the kernel that stored the products).
     """
     nx, ny, nz = p.shape
     conv = re_conv != 0.0
-    if conv:
-        for i in prange(nx):
-            for j in range(ny):
-                for k in range(nz):
-                    left = ux[i, j, k] if i > 0 else 0.0
-                    right = ux[i + 1, j, k] if i + 1 < nx else 0.0
-                    c = 0.5 * (left + right)
-                    cx[i, j, k] = c * c
-                    left = uy[i, j, k] if j > 0 else 0.0
-                    right = uy[i, j + 1, k] if j + 1 < ny else 0.0
-                    c = 0.5 * (left + right)
-                    cy[i, j, k] = c * c
-                for k in range(1, nz - 1):
-                    c = 0.5 * (uz[i, j, k] + uz[i, j, k + 1])
-                    cz[i, j, k] = c * c
-                c = 0.5 * uz[i, j, 1] if nz > 1 else 0.0
-                cz[i, j, 0] = c * c
-                if nz > 1:
-                    c = 0.5 * uz[i, j, nz - 1]
-                    cz[i, j, nz - 1] = c * c
-        for i in prange(1, nx + 1):
-            for j in range(ny + 1):
-                if i < nx and 0 < j < ny:       # edge (x face i, y face j)
-                    for k in range(nz):
-                        exy[i, j, k] = 0.25 * (ux[i, j - 1, k] + ux[i, j, k]) * (uy[i - 1, j, k] + uy[i, j, k])
-                if i < nx and j < ny:           # edge (x face i, z face k)
-                    for k in range(1, nz):
-                        exz[i, j, k] = 0.25 * (ux[i, j, k - 1] + ux[i, j, k]) * (uz[i - 1, j, k] + uz[i, j, k])
-                if 0 < j < ny:                  # edge (y face j, z face k) of cell column i - 1
-                    for k in range(1, nz):
-                        eyz[i - 1, j, k] = (0.25 * (uy[i - 1, j, k - 1] + uy[i - 1, j, k])
-                                            * (uz[i - 1, j - 1, k] + uz[i - 1, j, k]))
     # ---------------------------------------------------------------- x faces
     for i in prange(1, nx):
         for j in range(ny):
             for k in range(nz):
                 n = 0.0
                 if conv:
-                    n = (cx[i, j, k] - cx[i - 1, j, k]) * ihx
-                    n += (exy[i, j + 1, k] - exy[i, j, k]) * ihy
-                    n += (exz[i, j, k + 1] - exz[i, j, k]) * ihz
+                    cp = _sq_avg(ux[i, j, k], ux[i + 1, j, k] if i + 1 < nx else 0.0)
+                    cm = _sq_avg(ux[i - 1, j, k] if i > 1 else 0.0, ux[i, j, k])
+                    yp = (_edge(ux[i, j, k], ux[i, j + 1, k], uy[i - 1, j + 1, k], uy[i, j + 1, k])
+                          if j + 1 < ny else 0.0)
+                    ym = _edge(ux[i, j - 1, k], ux[i, j, k], uy[i - 1, j, k], uy[i, j, k]) if j > 0 else 0.0
+                    zp = (_edge(ux[i, j, k], ux[i, j, k + 1], uz[i - 1, j, k + 1], uz[i, j, k + 1])
+                          if k + 1 < nz else 0.0)
+                    zm = _edge(ux[i, j, k - 1], ux[i, j, k], uz[i - 1, j, k], uz[i, j, k]) if k > 0 else 0.0
+                    n = (cp - cm) * ihx
+                    n += (yp - ym) * ihy
+                    n += (zp - zm) * ihz
                 if centred:
                     f = 0.5 * (fcen[0, i - 1, j, k] + fcen[0, i, j, k])
                 else:
@@ -531,9 +522,17 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
             for k in range(nz):
                 n = 0.0
                 if conv:
-                    n = (cy[i, j, k] - cy[i, j - 1, k]) * ihy
-                    n += (exy[i + 1, j, k] - exy[i, j, k]) * ihx
-                    n += (eyz[i, j, k + 1] - eyz[i, j, k]) * ihz
+                    cp = _sq_avg(uy[i, j, k], uy[i, j + 1, k] if j + 1 < ny else 0.0)
+                    cm = _sq_avg(uy[i, j - 1, k] if j > 1 else 0.0, uy[i, j, k])
+                    xp = (_edge(ux[i + 1, j - 1, k], ux[i + 1, j, k], uy[i, j, k], uy[i + 1, j, k])
+                          if i + 1 < nx else 0.0)
+                    xm = _edge(ux[i, j - 1, k], ux[i, j, k], uy[i - 1, j, k], uy[i, j, k]) if i > 0 else 0.0
+                    zp = (_edge(uy[i, j, k], uy[i, j, k + 1], uz[i, j - 1, k + 1], uz[i, j, k + 1])
+                          if k + 1 < nz else 0.0)
+                    zm = _edge(uy[i, j, k - 1], uy[i, j, k], uz[i, j - 1, k], uz[i, j, k]) if k > 0 else 0.0
+                    n = (cp - cm) * ihy
+                    n += (xp - xm) * ihx
+                    n += (zp - zm) * ihz
                 if centred:
                     f = 0.5 * (fcen[1, i, j - 1, k] + fcen[1, i, j, k])
                 else:
@@ -545,9 +544,17 @@ def _rhs_wall(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy
             for k in range(1, nz):
                 n = 0.0
                 if conv:
-                    n = (cz[i, j, k] - cz[i, j, k - 1]) * ihz
-                    n += (exz[i + 1, j, k] - exz[i, j, k]) * ihx
-                    n += (eyz[i, j + 1, k] - eyz[i, j, k]) * ihy
+                    cp = _sq_avg(uz[i, j, k], uz[i, j, k + 1] if k + 1 < nz else 0.0)
+                    cm = _sq_avg(uz[i, j, k - 1] if k > 1 else 0.0, uz[i, j, k])
+                    xp = (_edge(ux[i + 1, j, k - 1], ux[i + 1, j, k], uz[i, j, k], uz[i + 1, j, k])
+                          if i + 1 < nx else 0.0)
+                    xm = _edge(ux[i, j, k - 1], ux[i, j, k], uz[i - 1, j, k], uz[i, j, k]) if i > 0 else 0.0
+                    yp = (_edge(uy[i, j + 1, k - 1], uy[i, j + 1, k], uz[i, j, k], uz[i, j + 1, k])
+                          if j + 1 < ny else 0.0)
+                    ym = _edge(uy[i, j, k - 1], uy[i, j, k], uz[i, j - 1, k], uz[i, j, k]) if j > 0 else 0.0
+                    n = (cp - cm) * ihz
+                    n += (xp - xm) * ihx
+                    n += (yp - ym) * ihy
                 if centred:
                     f = 0.5 * (fcen[2, i, j, k - 1] + fcen[2, i, j, k])
                 else:
@@ -737,12 +744,12 @@ class FluidSolver:
         ``"rfft"`` by a real DFT of ``n`` points with O(n) pre- and post-processing
         (:mod:`vesiflow.numerics._dst1`; FFTW's ``r2c`` has SIMD codelets, its ``RODFT00`` has
         none and works on the ``2 n``-point odd extension), the DST-II pair over the tangential
-        axes by FFTW; ``"fftw"``: one FFTW 3-D r2r plan per component and direction (the path
-        before); ``"auto"`` (default): ``"rfft"`` for u_x and u_y along axes of at least
-        :data:`DST1_MIN_CELLS` cells, ``"fftw"`` for u_z, whose own axis is the innermost (there
-        FFTW's ``RODFT00`` is at its cheapest and the kernels' view is strided: slower at 64³
-        to 128³, docs/validation.md), and for short axes. The same velocity to round-off
-        whichever (``tests/numerics/test_fluid.py``).
+        axes by FFTW; u_x and u_y by the kernels' plane loops, u_z, whose own axis is the
+        arrays' innermost, by their line loops (:mod:`vesiflow.numerics._dst1`, "Layouts");
+        ``"fftw"``: one FFTW 3-D r2r plan per component and direction (the path before);
+        ``"auto"`` (default): ``"rfft"`` along axes of at least :data:`DST1_MIN_CELLS` cells,
+        ``"fftw"`` along shorter ones. The same velocity to round-off whichever
+        (``tests/numerics/test_fluid.py``).
 
     Attributes
     ----------
@@ -780,7 +787,7 @@ class FluidSolver:
             raise ValueError(f"dst1 must be one of {DST1_METHODS}, got {dst1!r}")
         self.dst1 = dst1
         #: per component: its DST-I by a real DFT of n points (True) or by FFTW's 3-D r2r plan
-        self._rfft_axes = tuple(dst1 == "rfft" or (dst1 == "auto" and a < 2 and grid.shape[a] >= DST1_MIN_CELLS)
+        self._rfft_axes = tuple(dst1 == "rfft" or (dst1 == "auto" and grid.shape[a] >= DST1_MIN_CELLS)
                                 for a in range(3))
         self.rotational = bool(rotational)
         self.convection = bool(convection)
@@ -852,6 +859,7 @@ class FluidSolver:
         self._view = []
         self._eig = []
         self._rfft = {}
+        pool = {}
         dst1_work = []
         for a, shape in enumerate(self.face_shapes):
             buf = pyfftw.empty_aligned(shape, dtype=np.float64)
@@ -864,26 +872,35 @@ class FluidSolver:
                 dst1_work.append(None)
             else:
                 # the DST-II pair over the two tangential axes by FFTW, the DST-I along the
-                # component's own axis by a real DFT of n points (vesiflow.numerics._dst1); the
-                # r2c buffers and plan are shared by the components whose views have one shape
+                # component's own axis by a real DFT of n points (vesiflow.numerics._dst1): u_x
+                # and u_y as planes, u_z (its own axis the innermost) as lines. The r2c plan is
+                # shared by the components whose work arrays have one shape, and the memory of
+                # the work arrays by those whose arrays have one size (one set on a cube, the
+                # components being solved one after the other)
                 tang = tuple(b for b in range(3) if b != a)
                 self._plan(f"helmholtz_fwd_{'xyz'[a]}", view, view, tang, ["FFTW_RODFT10"] * 2)
                 self._plan(f"helmholtz_inv_{'xyz'[a]}", view, view, tang, ["FFTW_RODFT01"] * 2)
-                rshape, cshape = _dst1.work_shapes(shape, a)
+                lines = a == 2
+                rshape, cshape = _dst1.work_shapes(shape, a, lines)
                 if rshape not in self._rfft:
-                    r = pyfftw.empty_aligned(rshape, dtype=np.float64)
-                    c = pyfftw.empty_aligned(cshape, dtype=np.complex128)
+                    sizes = (math.prod(rshape), math.prod(cshape))
+                    if sizes not in pool:
+                        pool[sizes] = (pyfftw.empty_aligned(sizes[0], dtype=np.float64),
+                                       pyfftw.empty_aligned(sizes[1], dtype=np.complex128))
+                    r, c = pool[sizes][0].reshape(rshape), pool[sizes][1].reshape(cshape)
                     key = f"dst1_r2c_{len(self._rfft)}"
                     self._rfft[rshape] = (r, c, self._plan(key, r, c, (1,), "FFTW_FORWARD"))
                     r[...] = 0.0
-                dst1_work.append((_dst1.transform_view(buf, a), *self._rfft[rshape], _dst1.weights(n[a])))
+                dst1_work.append((_dst1.transform_view(buf, a, lines), *self._rfft[rshape],
+                                  _dst1.weights(n[a])))
             buf[...] = 0.0
             self._buf.append(buf)
             self._view.append(view)
             self._eig.append(tuple(
                 _r2r.eig_dst1(n[b], h[b]) if b == a else _r2r.eig_dst2(n[b], h[b]) for b in range(3)))
         self._offsets = tuple(tuple(int(b == a) for b in range(3)) for a in range(3))
-        #: per component on the real-DFT path: the buffer's DST-I view, the r2c buffers and plan,
+        #: per component on the real-DFT path: the buffer's DST-I view (planes, 3-D, or lines,
+        #: 2-D: vesiflow.numerics._dst1), the r2c buffers and plan,
         #: the weights (None for a component on FFTW's 3-D plan)
         self._dst1_work = tuple(dst1_work)
         self._pbuf = pyfftw.empty_aligned(self.shape, dtype=np.float64)
@@ -1007,8 +1024,9 @@ class FluidSolver:
         hit = self._symbols.get(("dst1", a))
         if hit is not None and hit[0] == key:
             return hit[1]
-        s = np.ascontiguousarray(_dst1.transform_view(
-            self._symbol(a, self._eig[a], alpha, c5, c3, k3, k1), a))
+        s = self._symbol(a, self._eig[a], alpha, c5, c3, k3, k1)
+        s = s.reshape(-1, s.shape[-1]) if self._dst1_work[a][0].ndim == 2 else \
+            np.ascontiguousarray(_dst1.transform_view(s, a))
         self._symbols.pop(a)  # only the view's order is kept on this path
         self._symbols[("dst1", a)] = (key, s)
         return s
@@ -1176,10 +1194,10 @@ class FluidSolver:
             dummy = self._dummy()
             if fcen is not None:
                 _rhs_wall(u[0], u[1], u[2], fcen, dummy, dummy, dummy, True, p, alpha, re_conv,
-                          ihx, ihy, ihz, bx, by, bz, *self._conv_scratch())
+                          ihx, ihy, ihz, bx, by, bz)
             else:
                 _rhs_wall(u[0], u[1], u[2], dummy.reshape(1, 1, 1, 1), ffaces[0], ffaces[1], ffaces[2],
-                          False, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz, *self._conv_scratch())
+                          False, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz)
             timer.lap("rhs")
             self._helmholtz_inplace(alpha, *self._stab_dt)
             timer.lap("helmholtz")
@@ -1191,17 +1209,6 @@ class FluidSolver:
             timer.lap("correction")
         else:
             self._step_periodic(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer)
-
-    def _conv_scratch(self):
-        """Scratch of :func:`_rhs_wall`: three cell-centred arrays and the three edge arrays
-        (zero on the wall edges, which the kernel never writes), made on first use."""
-        z = getattr(self, "_cs", None)
-        if z is None:
-            nx, ny, nz = self.shape
-            z = self._cs = (np.empty(self.shape), np.empty(self.shape), np.empty(self.shape),
-                            np.zeros((nx + 1, ny + 1, nz)), np.zeros((nx + 1, ny, nz + 1)),
-                            np.zeros((nx, ny + 1, nz + 1)))
-        return z
 
     def _zero_faces(self):
         z = getattr(self, "_zf", None)
