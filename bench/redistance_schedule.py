@@ -1,9 +1,10 @@
 """When to redistance (issue 17): a long run's checkpoint (``bench/long_runs.py --checkpoint``;
 64³, the default sweep's model: stabilised, gain 1000, κ = 1e6) stepped on with
 ``redistance_every`` = ``--k``, ``redistance_tolerance`` = ``--tolerance`` (none: at every
-check) and ``redistance_spread`` (``--spread``); every ``--every`` steps a row with the largest max abs(u) of the steps since the last row
-(the steps right after a redistancing included), the last step's, the redistancings so far, the
-band distortion max | |∇φ| − 1 | and the total and bending energies.
+check) and ``redistance_spread`` (``--spread``); every ``--every`` steps a row with the largest
+max abs(u) of the steps since the last row (the steps right after a redistancing included), the
+last step's, the redistancings so far, the band distortion max | |∇φ| − 1 | and the total and
+bending energies.
 
     python bench/redistance_schedule.py dumbbell.npz --k 25 --steps 1000
     python bench/redistance_schedule.py dumbbell.npz --k 25 --tolerance 0.005 --steps 1000
