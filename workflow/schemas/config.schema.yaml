@@ -147,7 +147,7 @@ properties:
         minimum: 0
       redistance_spread:
         description: with redistance_every, apply each redistancing's correction in redistance_every equal parts over the following steps instead of at once (false = at once, default)
-        type: boolean
+        enum: [false, true]
       redistance_tolerance:
         description: with redistance_every, redistance at a check only when the band's max | |grad phi| - 1 | exceeds its value after the last redistancing by more than this (null = at every check, default)
         type: [number, "null"]
