@@ -235,3 +235,16 @@ def test_resume_with_redistancing_equals_the_uninterrupted_run(tmp_path, spread)
     np.testing.assert_allclose(resumed.redistance_shift, reference.redistance_shift, rtol=1e-10)
     np.testing.assert_allclose(resumed.energy, reference.energy, rtol=1e-10)
     np.testing.assert_allclose(resumed.phi, reference.phi, rtol=0, atol=1e-6)
+
+
+def test_resume_keeps_the_window_of_max_velocity_steps(tmp_path):
+    """``max_velocity_steps`` of a row covers the steps since the previous row; a checkpoint
+    written between two rows (every 5 steps, rows every 4: at step 15, between rows 12 and 16)
+    keeps that window's maximum so far, and the resumed run records the same values."""
+    reference = simulate(PHI0, GRID, PARAMS, threads=1)
+    path = tmp_path / "run.ckpt.npz"
+    with pytest.raises(RuntimeError, match="node lost"):
+        simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path, observers=[Crash(18)])
+    assert ckpt.load(path)[0].step == 15
+    resumed = simulate(PHI0, GRID, PARAMS, threads=1, checkpoint=path)
+    np.testing.assert_allclose(resumed.max_velocity_steps, reference.max_velocity_steps, rtol=1e-10)

@@ -111,6 +111,7 @@ class DiagnosticsRecorder(Observer):
         if self.reference is not None:
             for key, value in self.reference.items():
                 out[f"reference_{key}"] = np.float64(value)
+        out["steps_speed"] = np.float64(self._steps_speed)   # the open window of max_velocity_steps
         return out
 
     def restore(self, data: dict) -> None:
@@ -121,6 +122,7 @@ class DiagnosticsRecorder(Observer):
         self.rows = [{n: c[i].item() for n, c in cols.items()} for i in range(len(self.times))]
         ref = {k: float(data[f"reference_{k}"]) for k in diagnostics.DRIFT_REFERENCE if f"reference_{k}" in data}
         self.reference = ref or None
+        self._steps_speed = float(data["steps_speed"]) if "steps_speed" in data else 0.0
 
     def _record(self, stepper, state, dt, last=False):
         if self.times and state.t == self.times[-1]:
