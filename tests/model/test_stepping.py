@@ -471,7 +471,7 @@ def test_spread_redistancing_adds_up_to_the_redistancing():
     for _ in range(2):
         state = stepper.step(state, stepper.stable_dt(state))
     full_phi, full_r0, _ = stepper.redistance(state.phi, state.r0, state.extras)
-    extras = stepper.spread_redistancing(state.phi, state.r0, state.extras)
+    extras = stepper.spread_redistancing(state.phi, state.extras)
     assert extras["redistance_left"] == 4 and extras["redistance_count"] == 1
     phi, r0 = state.phi.copy(), state.r0.copy()
     for k in range(4):

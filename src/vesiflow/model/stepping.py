@@ -801,7 +801,7 @@ class Stepper:
         every = self.params.redistance_every
         if every and (state.step + 1) % every == 0 and self._distorted(phi, extras):
             if self.params.redistance_spread:
-                extras = self.spread_redistancing(phi, r0, extras)
+                extras = self.spread_redistancing(phi, extras)
             else:
                 phi, r0, extras = self.redistance(phi, r0, extras)
         if extras.get("redistance_left", 0) > 0:
@@ -831,14 +831,14 @@ class Stepper:
         geo = BandGeometry(phi_t, self.grid, self.params, r0_t, box=self.box)
         return geo, geo.scatter(geo.box_force(self.reference_area, area=area))
 
-    def spread_redistancing(self, phi: np.ndarray, r0: np.ndarray | None, extras: dict) -> dict:
+    def spread_redistancing(self, phi: np.ndarray, extras: dict) -> dict:
         """``Params.redistance_spread``: :meth:`redistance` of ``phi``, kept as increments to apply
         over ``redistance_every`` steps (:meth:`apply_spread`): a new extras dict with
         ``redistance_dphi`` = (φ̃ − φ)/K, ``redistance_left`` = K, and the count, shift and floor
-        of :meth:`redistance` (whose φ̃ and r̃0 are dropped: each increment carries the stretch
-        into r0 itself)."""
+        of :meth:`redistance`. No r0 is carried over here: each increment carries the stretch
+        into r0 itself."""
         k = self.params.redistance_every
-        phi_t, r0_t, extras = self.redistance(phi, r0, extras)
+        phi_t, _, extras = self.redistance(phi, None, extras)
         extras["redistance_dphi"] = (phi_t - phi) / k
         extras["redistance_left"] = k
         return extras
