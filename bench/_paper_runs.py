@@ -1,11 +1,13 @@
 """What the benches of the paper's long runs share (issue 17): the paper's two shapes and the
 default sweep's model at the sweep's step (config/config.yaml: the paper's Re, We, Wc, the global
 area constraint κ = 1e6, stabilised steps at ``dt_gain`` 1000), and a stepper that knows the
-case's reference area S0. Used by ``long_runs.py``, ``pole_stretch.py``, ``redistance_kick.py``
-and ``redistance_response.py``."""
+case's reference area S0, and the checkpoint arguments of the benches that step on from a long
+run's checkpoint. Used by ``long_runs.py``, ``pole_stretch.py``, ``redistance_kick.py``,
+``redistance_response.py`` and ``redistance_schedule.py``."""
 from vesiflow.grid import Grid
 from vesiflow.model import shapes, stepping
 from vesiflow.model.params import Params
+from vesiflow.runs import checkpoint
 
 PAPER_CASES = ("paper-ellipsoid", "paper-dumbbell")
 
@@ -30,3 +32,17 @@ def stepper_for(case: str, grid: Grid, params: Params) -> stepping.Stepper:
     stepper = stepping.Stepper(grid, params, threads=1)
     stepper.initial_state(paper_shape(case, grid))
     return stepper
+
+
+def add_checkpoint_arguments(ap) -> None:
+    """The positional ``checkpoint`` (of ``long_runs.py --checkpoint``) and ``--case`` (the run's
+    case, whose initial shape gives the reference area S0) of an argparse parser."""
+    ap.add_argument("checkpoint", help="a checkpoint of bench/long_runs.py --case paper-...")
+    ap.add_argument("--case", choices=PAPER_CASES, default="paper-dumbbell",
+                    help="the run's case (its initial shape gives the reference area S0)")
+
+
+def load_checkpoint(path):
+    """``(state, grid)`` of a long run's checkpoint (the grid: N³ from φ's shape)."""
+    state = checkpoint.load(path)[0]
+    return state, Grid(state.phi.shape[0])

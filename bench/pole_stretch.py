@@ -16,20 +16,16 @@ import argparse
 import numba
 import numpy as np
 
-from _paper_runs import PAPER_CASES, stepper_for, sweep_model
-from vesiflow.grid import Grid
-from vesiflow.runs import checkpoint
+from _paper_runs import add_checkpoint_arguments, load_checkpoint, stepper_for, sweep_model
 
 ap = argparse.ArgumentParser()
-ap.add_argument("checkpoint"); ap.add_argument("--k", type=int, default=25)
+add_checkpoint_arguments(ap)
+ap.add_argument("--k", type=int, default=25)
 ap.add_argument("--steps", type=int, default=150); ap.add_argument("--pole", type=float, default=0.43)
-ap.add_argument("--case", choices=PAPER_CASES, default="paper-dumbbell",
-                help="the run's case (its initial shape gives the reference area S0)")
 a = ap.parse_args()
 numba.set_num_threads(1)
-n = 64
-grid = Grid(n)
-state, _, _ = checkpoint.load(a.checkpoint)
+state, grid = load_checkpoint(a.checkpoint)
+n = grid.shape[0]
 params = sweep_model(t_end=4.5, diagnostics_every=50, redistance_every=a.k)
 stepper = stepper_for(a.case, grid, params)
 z = (np.arange(n) + 0.5) / n - 0.5

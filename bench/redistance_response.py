@@ -17,23 +17,18 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from _paper_runs import PAPER_CASES, stepper_for, sweep_model
-from vesiflow.grid import Grid
+from _paper_runs import add_checkpoint_arguments, load_checkpoint, stepper_for, sweep_model
 from vesiflow.numerics import _stencils, forces, redistance
-from vesiflow.runs import checkpoint
 
 ap = argparse.ArgumentParser()
-ap.add_argument("checkpoint")
-ap.add_argument("--case", choices=PAPER_CASES, default="paper-dumbbell",
-                help="the run's case (its initial shape gives the reference area S0)")
+add_checkpoint_arguments(ap)
 ap.add_argument("--beta", type=float, nargs="+", default=[1.0])
 ap.add_argument("--keep-r0", action="store_true")
 ap.add_argument("--steps", type=int, default=8)
 a = ap.parse_args()
 numba.set_num_threads(1)
 warnings.simplefilter("ignore")
-saved, _, _ = checkpoint.load(a.checkpoint)
-grid = Grid(saved.phi.shape[0])
+saved, grid = load_checkpoint(a.checkpoint)
 params = sweep_model()
 redistanced = redistance.redistance(saved.phi, grid, saved.r0)
 

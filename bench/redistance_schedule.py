@@ -15,15 +15,12 @@ import warnings
 
 import numba
 
-from _paper_runs import PAPER_CASES, stepper_for, sweep_model
-from vesiflow.grid import Grid
+from _paper_runs import add_checkpoint_arguments, load_checkpoint, stepper_for, sweep_model
 from vesiflow.numerics import redistance
-from vesiflow.runs import checkpoint, diagnostics
+from vesiflow.runs import diagnostics
 
 ap = argparse.ArgumentParser()
-ap.add_argument("checkpoint")
-ap.add_argument("--case", choices=PAPER_CASES, default="paper-dumbbell",
-                help="the run's case (its initial shape gives the reference area S0)")
+add_checkpoint_arguments(ap)
 ap.add_argument("--k", type=int, default=25)
 ap.add_argument("--tolerance", type=float)
 ap.add_argument("--spread", action="store_true", help="Params.redistance_spread")
@@ -32,8 +29,7 @@ ap.add_argument("--every", type=int, default=100)
 a = ap.parse_args()
 numba.set_num_threads(1)
 warnings.simplefilter("ignore")
-state, _, _ = checkpoint.load(a.checkpoint)
-grid = Grid(state.phi.shape[0])
+state, grid = load_checkpoint(a.checkpoint)
 stepper = stepper_for(a.case, grid, sweep_model(redistance_every=a.k, redistance_tolerance=a.tolerance,
                                                          redistance_spread=a.spread))
 count0 = int(state.extras.get("redistance_count", 0))
