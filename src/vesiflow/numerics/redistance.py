@@ -258,7 +258,8 @@ def band_distortion(phi: np.ndarray, grid: Grid, band_cells: float = ZERO_BAND_C
     """max | |∇φ| − 1 | over the cells with |φ| < ``band_cells`` Δx (the delta band; 0 when there
     is none): how far the level sets next to the membrane are from the spacing of a distance
     function (|∇φ| by the forces' centred stencil, so a signed distance itself reads its
-    stencil error, ~ (Δx κ)² / 6 with κ the largest curvature)."""
+    stencil error, of order (Δx κ)² / 2 with κ the largest curvature: 4.6e-3 on a sphere of
+    9.6 cells, ``tests/numerics/test_redistance.py``)."""
     phi = np.asarray(phi, dtype=np.float64)
     band = np.abs(phi) < band_cells * grid.dx
     if not band.any():
