@@ -339,6 +339,46 @@ def test_stabilised_implicit_area_constraint_holds_the_area():
     assert float(ds.total_energy[-1]) < 0.995 * float(ds.total_energy[0])
 
 
+@pytest.mark.parametrize("n, shape", [(32, "prolate"), (48, "paper_ellipsoid")])
+def test_measured_area_on_the_box_is_the_full_grid_area(n, shape):
+    """BandGeometry.measured_area (the constraint's area, on the band box) equals
+    integrals.area of the whole grid: δ_ε vanishes outside the band, and the band lies farther
+    than the fourth-order |∇φ| and the curvatures reach from the box's interior edges. Bound
+    1e-13: the two sums add the same non-zero terms in another order (observed: equal)."""
+    from vesiflow.numerics import integrals
+    grid = Grid(n)
+    phi = (shapes.prolate(grid, 0.8, R0=0.2) if shape == "prolate" else
+           shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID))
+    bg = stepping.BandGeometry(phi, grid, Params(area_constraint=1e6))
+    assert bg.slices != (slice(None),) * 3
+    np.testing.assert_allclose(bg.measured_area(), integrals.area(phi, grid), rtol=1e-13)
+    st = stepping.Stepper(grid, Params(area_constraint=1e6, time_stepping="stabilised"))
+    st.initial_state(phi)
+    np.testing.assert_allclose(st.reference_area, integrals.area(phi, grid), rtol=1e-13)
+
+
+@pytest.mark.filterwarnings("ignore:the smallest curvature radius")
+def test_the_constraint_holds_the_measured_area():
+    """The paper's ellipsoid at 48³ (rim radius 1.37 cells), stabilised at gain 1000 with
+    κ = 1e6: the rim rounds off in the first steps, and the smoothing bias of the regularised
+    area (∫ δ_ε with the forces' second-order |∇φ|, an error of order (Δx κ)²) falls with it.
+    Holding that area (``constraint_area: regularised``) lost 0.59 % of the measured area
+    (0.55 % of the marching-cubes area) by step 100, and kept it lost; holding the measured
+    area (``corrected``, the default: its bias re-measured every 25 steps and ramped in) the
+    area dips to −0.68 % at step 20 and is back within 2e-4 by steps 50–60 (measured: +1.5e-4,
+    −1.9e-4; mesh +1.3e-4, −1.3e-4). Bound 1.5e-3 from step 50: ~8× what was measured, 4× less
+    than the regularised measure's loss."""
+    grid = Grid(48)
+    phi = shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
+    ds = simulate(phi, grid, dict(time_stepping="stabilised", dt_gain=1000, area_constraint=1e6, t_end=1.0,
+                                  max_steps=60, diagnostics_every=10, checkpoint_every_seconds=None), threads=1)
+    late = ds.step >= 50
+    assert int(late.sum()) == 2
+    assert float(np.abs(ds.area_drift[late]).max()) < 1.5e-3
+    assert float(np.abs(ds.area_drift_mesh[late]).max()) < 1.5e-3
+    assert float(ds.area_drift.min()) < -4e-3          # the dip of the first steps, before the bias ramp
+
+
 def test_variational_area_gradient_in_the_stabilised_step():
     """The same run with ``area_gradient: variational``: the implicit constraint takes the exact
     gradient of the discrete area it holds. Measured (N = 20, to t = 0.01, 11 steps): the total

@@ -108,6 +108,12 @@ def test_fingerprint_of_an_earlier_version_still_matches():
     assert ckpt.fingerprint(phi, grid, Params(filter_order=16)) != ckpt.fingerprint(phi, grid, Params())
     assert ckpt.fingerprint(phi, grid, Params(weno_weights="z")) != ckpt.fingerprint(phi, grid, Params())
     assert ckpt.fingerprint(phi, grid, Params(bending_form="eq2")) != ckpt.fingerprint(phi, grid, Params())
+    # constraint_area plays no part without the constraint: a run without one resumes; with one,
+    # the old checkpoints were of the "regularised" constraint
+    kappa = {"time_stepping": "stabilised", "area_constraint": 1e6}
+    assert ckpt.fingerprint(phi, grid, Params(constraint_area="regularised")) == ckpt.fingerprint(phi, grid, Params())
+    assert ckpt.fingerprint(phi, grid, Params(constraint_area="regularised", **kappa)) != \
+        ckpt.fingerprint(phi, grid, Params(**kappa))
     for kw in ({"stabiliser_symbol": "selective"}, {"stabiliser_margin": 0.5}, {"time_accuracy": 0.05},
                {"time_stepping": "stabilised", "semi_implicit": True}, {"semi_implicit_bending": 2.0}):
         assert ckpt.fingerprint(phi, grid, Params(**kw)) != ckpt.fingerprint(phi, grid, Params())
@@ -233,6 +239,25 @@ def test_resume_with_redistancing_equals_the_uninterrupted_run(tmp_path, spread)
     resumed = simulate(PHI0, GRID, params, threads=1, checkpoint=path)
     np.testing.assert_array_equal(resumed.redistance_count, reference.redistance_count)
     np.testing.assert_allclose(resumed.redistance_shift, reference.redistance_shift, rtol=1e-10)
+    np.testing.assert_allclose(resumed.energy, reference.energy, rtol=1e-10)
+    np.testing.assert_allclose(resumed.phi, reference.phi, rtol=0, atol=1e-6)
+
+
+def test_resume_keeps_the_bias_of_the_constraint_area(tmp_path):
+    """With the area constraint (``constraint_area: corrected``) the state carries the bias of
+    the held area and its ramp (``extras["area_bias"]``, measured every
+    stepping.AREA_BIAS_EVERY = 25 steps): the checkpoint at step 30 falls inside a ramp, and the
+    resumed run repeats the uninterrupted one (the explicit scheme at this dt: the constraint
+    force uses the held area, whose bias a fresh start would re-measure)."""
+    params = {**PARAMS, "area_constraint": 1e3, "t_end": 3e-4}
+    reference = simulate(PHI0, GRID, params, threads=1)
+    path = tmp_path / "run.ckpt.npz"
+    with pytest.raises(RuntimeError, match="node lost"):
+        simulate(PHI0, GRID, params, threads=1, checkpoint=path, observers=[Crash(33)])
+    state = ckpt.load(path)[0]
+    assert state.step == 30 and state.extras["area_bias"].shape == (2,) and state.extras["area_bias"][1] != 0.0
+    resumed = simulate(PHI0, GRID, params, threads=1, checkpoint=path)
+    np.testing.assert_allclose(resumed.area_constraint_energy, reference.area_constraint_energy, rtol=1e-10)
     np.testing.assert_allclose(resumed.energy, reference.energy, rtol=1e-10)
     np.testing.assert_allclose(resumed.phi, reference.phi, rtol=0, atol=1e-6)
 

@@ -25,6 +25,7 @@ _CHOICES = {
     "time_stepping": ("explicit", "stabilised"),
     "net_force": ("removed", "kept"),
     "area_gradient": ("shape", "variational"),
+    "constraint_area": ("corrected", "regularised"),
     "filter_order": _FILTER_ORDERS,
     # timeacc (issue 18)
     "stabiliser_symbol": ("isotropic", "selective"),
@@ -137,6 +138,17 @@ class Params:
     aliased on the grid) and leaves no case of the default sweep resolved, so no configuration
     sets it (docs/validation.md, "64³ with the area constraint").
 
+    ``constraint_area``: the area S that the constraint holds at its initial value S0.
+    ``"corrected"`` (default): the measured area :func:`vesiflow.numerics.integrals.area`
+    (∫ δ_ε dx with the fourth-order |∇φ|, less m₂ε²∫G ds; the diagnostics' ``area``), taken
+    as the regularised area of the force's gradient less its smoothing bias, which is
+    re-measured every 25 steps and ramped in (:meth:`vesiflow.model.stepping.Stepper.held_area`).
+    ``"regularised"``: ∫ δ_ε dx with the forces' second-order |∇φ| (before session 12). That
+    one carries a bias of order (Δx κ)² where a curvature radius spans few cells; where the
+    bias changes in a run (an under-resolved rim rounding off) the constraint holds it and
+    the membrane's area goes: the paper's ellipsoid at 64³ lost 0.5 % of its area in the
+    first 50 steps and kept it lost (docs/validation.md, "The constraint's area").
+
     ``constraint_response_tol``: the implicit area constraint of the stabilised step needs the
     fluid's response w to the area gradient g (one more fluid solve); it is reused from the step
     where it was solved while g and dt have changed since by at most this relative amount
@@ -224,6 +236,7 @@ class Params:
     pinch_cells: float = 1.0
     net_force: str = "removed"
     area_gradient: str = "shape"
+    constraint_area: str = "corrected"
     # --- speed (issue 19): reuse of the implicit area constraint's fluid response ---
     constraint_response_tol: float = 0.02
     # --- timeacc (issue 18): time accuracy of the stabilised scheme -----------------------

@@ -47,7 +47,11 @@ the step with the explicit constraint force, ``w`` the fluid response to g and
 ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). The step makes one fluid solve,
 with the force less the last step's multiplier times g, and reuses w while g and dt stay
 within ``Params.constraint_response_tol`` (:meth:`Stepper._fluid_step`); left explicit, a stiff
-constraint is unstable at the stabilised step. Time step: ``dt = dt_safety · min(dt_gain ·
+constraint is unstable at the stabilised step. The area it holds is the measured area
+(``Params.constraint_area``, :meth:`Stepper.held_area`): the regularised ∫ δ_ε of the force's
+own gradient, less its smoothing bias, re-measured every :data:`AREA_BIAS_EVERY` steps and
+ramped in over the next ones (measured every step, the fourth-order |∇φ| of the measured area
+is not what g moves, and that feedback blew up a 16³ near-sphere). Time step: ``dt = dt_safety · min(dt_gain ·
 dt_bending, cfl Δx / max|uⁿ|)``, and a step whose new velocity violates the CFL condition is
 redone with ``dt_safety · cfl Δx / max|uⁿ⁺¹|`` (a fluid step only: the forces depend on φⁿ).
 Defaults ``stabiliser_bending = 0.3``, ``stabiliser_stretching = 0.1``, ``dt_gain = 100``: the
@@ -151,6 +155,8 @@ EDGE_CELLS = 3
 TRANSPORT_MARGIN = 2
 #: At most this many CFL retries of one adaptive step (each divides dt by ≥ 1/dt_safety).
 MAX_REJECTIONS = 8
+#: steps between two measurements of the bias of the constraint's area (:meth:`Stepper.area_bias`)
+AREA_BIAS_EVERY = 25
 
 
 @dataclass
@@ -417,6 +423,7 @@ class BandGeometry:
         self.exact_in_transport = tuple(slice(e.start - t.start, e.stop - t.start)
                                         for e, t in zip(exact, self.transport_slices))
         self._area_gradient = None
+        self._area = None
 
     @property
     def exact_slices(self) -> tuple:
@@ -433,8 +440,20 @@ class BandGeometry:
         return float(np.sum(f) * self.grid.cell_volume)
 
     def area_estimate(self) -> float:
-        """S = ∫ δ_ε dx (uncorrected), the area of the area constraint."""
+        """S = ∫ δ_ε dx with the forces' |∇φ| (uncorrected): the area whose gradient the
+        constraint force follows (:meth:`Stepper.held_area` corrects it)."""
         return self.integrate(self.geometry.delta_field)
+
+    def measured_area(self) -> float:
+        """:func:`vesiflow.numerics.integrals.area` of φ (∫ δ_ε dx with the fourth-order |∇φ|,
+        less m₂ε²∫G ds: the diagnostics' ``area``), on the box: equal to the full-grid integral
+        (δ_ε vanishes outside the band, which lies beyond the stencils' reach from the box's
+        edges). Computed once per geometry (~3 ms at 64³)."""
+        if self._area is None:
+            geo = self.geometry
+            self._area = integrals.area(geo.phi, self.box_grid, geo.eps, self.params.delta_form,
+                                        curvatures=(geo.H, geo.G), near=geo.near)
+        return self._area
 
     def membrane_forces(self) -> tuple[np.ndarray, np.ndarray | float]:
         """``(F_c/Wc, F_e/We)`` on the box, each ``(3, *box_shape)`` (F_e is 0 when λ = 0)."""
@@ -588,8 +607,54 @@ class Stepper:
         if self.params.elastic_form == "variational":
             r0 = forces.MembraneGeometry(phi, self.grid).norm.copy()
         if self.reference_area is None:
-            self.reference_area = integrals.area(phi, self.grid, corrected=False)
+            self.reference_area = (integrals.area(phi, self.grid, corrected=False)
+                                   if self.params.constraint_area == "regularised" else
+                                   BandGeometry(phi, self.grid, self.params, box=self.box).measured_area())
         return State(phi=phi, u=self.fluid.zeros_velocity(), p=np.zeros(self.grid.shape), r0=r0)
+
+    def _corrects_area(self) -> bool:
+        return self.params.area_constraint > 0 and self.params.constraint_area == "corrected"
+
+    def held_area(self, extras: dict, regularised: float) -> float:
+        """The area S that the constraint holds at S0 = :attr:`reference_area`, from the
+        regularised area of the state (:meth:`BandGeometry.area_estimate`): that area itself
+        (``constraint_area: regularised``), or less the bias ``b`` of its smoothing
+        (``"corrected"``): ``b ≈ S_reg − S`` with S the measured area
+        (:meth:`BandGeometry.measured_area`), measured every :data:`AREA_BIAS_EVERY` steps and
+        ramped in over the next ones (:meth:`area_bias`), kept in ``extras["area_bias"]``."""
+        if not self._corrects_area():
+            return regularised
+        return regularised - float(extras["area_bias"][0])
+
+    def _held(self, geo: BandGeometry, extras: dict) -> float | None:
+        """:meth:`held_area` of ``geo`` (None when there is no constraint: box_force's default)."""
+        if self.params.area_constraint <= 0:
+            return None
+        return self.held_area(extras, geo.area_estimate())
+
+    def area_bias(self, state: State, geo: BandGeometry) -> dict:
+        """The extras of the step from ``state`` with this step's area bias
+        ``extras["area_bias"] = [b, rate]`` (:meth:`held_area`): at t = 0 (and wherever it is
+        missing) b = S_reg − S of ``geo``; every :data:`AREA_BIAS_EVERY` steps the bias is
+        measured and the rate set to reach it in as many steps; in between b += rate. Why not
+        measured every step: S's fourth-order |∇φ| does not vary along the force's area
+        gradient g = H δ n, and at κ = 1e6 that mismatch fed back step by step makes a 16³
+        near-sphere blow up; ramped, the constraint follows the bias smoothly, and the
+        measurement costs ~3 ms / 25 steps at 64³."""
+        if not self._corrects_area():
+            return state.extras
+        extras = dict(state.extras)
+        old = extras.get("area_bias")
+        if old is None:
+            b = geo.area_estimate() - geo.measured_area()
+            extras["area_bias"] = np.array([b, 0.0])
+        elif state.step % AREA_BIAS_EVERY == 0:
+            b0 = float(old[0])
+            rate = (geo.area_estimate() - geo.measured_area() - b0) / AREA_BIAS_EVERY
+            extras["area_bias"] = np.array([b0 + rate, rate])
+        else:
+            extras["area_bias"] = np.array([float(old[0]) + float(old[1]), float(old[1])])
+        return extras
 
     def geometry(self, state: State) -> BandGeometry:
         """The :class:`BandGeometry` of ``state.phi`` (cached: the diagnostics and the next step
@@ -774,10 +839,11 @@ class Stepper:
         (:meth:`_cfl_rejection`). The step taken is ``new.t − state.t`` (also :attr:`last_dt`)."""
         t0 = _time.perf_counter()
         if self.predictor is not None:
-            geo, force = self._predicted_force(state, dt)
+            geo, force, bias = self._predicted_force(state, dt)
         else:
             geo = self.geometry(state)
-            force = geo.scatter(geo.box_force(self.reference_area))
+            bias = self.area_bias(state, geo)
+            force = geo.scatter(geo.box_force(self.reference_area, area=self._held(geo, bias)))
         self.last_geometry, self.last_force = geo, force
         t0 = self._lap("forces", t0)
         u, p, v = self._fluid_step(state, geo, force, dt)
@@ -797,7 +863,7 @@ class Stepper:
             if r0 is not None:
                 self.lowpass(r0, out=r0, strength=sigma)
             t0 = self._lap("filter", t0)
-        extras = state.extras
+        extras = bias
         every = self.params.redistance_every
         if every and (state.step + 1) % every == 0 and self._distorted(phi, extras):
             if self.params.redistance_spread:
@@ -806,7 +872,7 @@ class Stepper:
                 phi, r0, extras = self.redistance(phi, r0, extras)
         if extras.get("redistance_left", 0) > 0:
             phi, r0, extras = self.apply_spread(phi, r0, extras)
-        if extras is not state.extras:
+        if extras is not bias:
             self._lap("redistance", t0)
         return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=extras)
 
@@ -829,7 +895,8 @@ class Stepper:
                 s_t = self.predictor.stretch(s, state.phi, dt, p.lam, p.We, p.semi_implicit_stretching, cells)
                 r0_t *= s / s_t
         geo = BandGeometry(phi_t, self.grid, self.params, r0_t, box=self.box)
-        return geo, geo.scatter(geo.box_force(self.reference_area, area=area))
+        bias = self.area_bias(state, self.geometry(state) if self._corrects_area() else geo)
+        return geo, geo.scatter(geo.box_force(self.reference_area, area=self.held_area(bias, area))), bias
 
     def spread_redistancing(self, phi: np.ndarray, extras: dict) -> dict:
         """``Params.redistance_spread``: :meth:`redistance` of ``phi``, kept as increments to apply

@@ -40,7 +40,7 @@ FORMAT_VERSION = 1
 #: solver had before they existed: at that value they are left out of the fingerprint, so a
 #: checkpoint of an earlier version is still resumed (tests/runs/test_checkpoint.py)
 _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3,
-                "area_gradient": "shape",
+                "area_gradient": "shape", "constraint_area": "regularised",
                 # the solver before had a fresh response every step (0); the default reuse changes
                 # a run by ~1e-4 of max|u| (tests/model/test_step_speedups.py), so it resumes those
                 "constraint_response_tol": 0.02, "redistance_every": 0, "redistance_tolerance": None,
@@ -49,6 +49,9 @@ _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0,
                 "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None,
                 "semi_implicit": False, "semi_implicit_bending": 1.0,
                 "semi_implicit_stretching": 0.0}
+#: parameters that play no part unless another one is set (name → (that parameter, its off
+#: value)): left out of the fingerprint while it is off
+_ONLY_WITH = {"constraint_area": ("area_constraint", 0.0)}
 
 
 class CheckpointMismatch(ValueError):
@@ -60,8 +63,10 @@ def fingerprint(phi0: np.ndarray, grid: Grid, params: Params) -> str:
     h = hashlib.sha256()
     h.update(np.ascontiguousarray(phi0, dtype=np.float64).tobytes())
     h.update(json.dumps({k: np.asarray(v).tolist() for k, v in grid.to_attrs().items()}, sort_keys=True).encode())
-    p = {k: v for k, v in params.to_dict().items()
-         if k not in _EXTENT_ONLY and not (k in _ADDED_LATER and v == _ADDED_LATER[k])}
+    d = params.to_dict()
+    p = {k: v for k, v in d.items()
+         if k not in _EXTENT_ONLY and not (k in _ADDED_LATER and v == _ADDED_LATER[k])
+         and not (k in _ONLY_WITH and d[_ONLY_WITH[k][0]] == _ONLY_WITH[k][1])}
     h.update(json.dumps(p, sort_keys=True).encode())
     return h.hexdigest()
 

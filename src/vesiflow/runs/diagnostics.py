@@ -72,7 +72,8 @@ def measure(stepper, state, dt: float, reference: dict | None = None, thickness:
     e_area = 0.0
     if params.area_constraint > 0 and stepper.reference_area:
         s0 = stepper.reference_area
-        e_area = 0.5 * params.area_constraint * s0 * (bg.area_estimate() / s0 - 1.0) ** 2
+        held = stepper.held_area(stepper.area_bias(state, bg), bg.area_estimate())
+        e_area = 0.5 * params.area_constraint * s0 * (held / s0 - 1.0) ** 2
     band = geo.delta_field > 0
     stretch = geo.norm / (bg.r0 if bg.r0 is not None else 1.0)
     # the membrane samples from the band box's geometry (its ∇φ is the full grid's there)
