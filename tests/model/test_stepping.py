@@ -352,7 +352,7 @@ def test_measured_area_on_the_box_is_the_full_grid_area(n, shape):
     bg = stepping.BandGeometry(phi, grid, Params(area_constraint=1e6))
     assert bg.slices != (slice(None),) * 3
     np.testing.assert_allclose(bg.measured_area(), integrals.area(phi, grid), rtol=1e-13)
-    st = stepping.Stepper(grid, Params(area_constraint=1e6, time_stepping="stabilised"))
+    st = stepping.Stepper(grid, Params(area_constraint=1e6, time_stepping="stabilised", constraint_area="corrected"))
     st.initial_state(phi)
     np.testing.assert_allclose(st.reference_area, integrals.area(phi, grid), rtol=1e-13)
 
@@ -362,16 +362,17 @@ def test_the_constraint_holds_the_measured_area():
     """The paper's ellipsoid at 48³ (rim radius 1.37 cells), stabilised at gain 1000 with
     κ = 1e6: the rim rounds off in the first steps, and the smoothing bias of the regularised
     area (∫ δ_ε with the forces' second-order |∇φ|, an error of order (Δx κ)²) falls with it.
-    Holding that area (``constraint_area: regularised``) lost 0.59 % of the measured area
-    (0.55 % of the marching-cubes area) by step 100, and kept it lost; holding the measured
-    area (``corrected``, the default: its bias re-measured every 25 steps and ramped in) the
+    Holding that area (``constraint_area: regularised``, the default) lost 0.59 % of the
+    measured area (0.55 % of the marching-cubes area) by step 100, and kept it lost; holding the
+    measured area (``corrected``: its bias re-measured every 25 steps and ramped in) the
     area dips to −0.68 % at step 20 and is back within 2e-4 by steps 50–60 (measured: +1.5e-4,
     −1.9e-4; mesh +1.3e-4, −1.3e-4). Bound 1.5e-3 from step 50: ~8× what was measured, 4× less
     than the regularised measure's loss."""
     grid = Grid(48)
     phi = shapes.ellipsoid(grid, **shapes.PAPER_ELLIPSOID)
     ds = simulate(phi, grid, dict(time_stepping="stabilised", dt_gain=1000, area_constraint=1e6, t_end=1.0,
-                                  max_steps=60, diagnostics_every=10, checkpoint_every_seconds=None), threads=1)
+                                  constraint_area="corrected", max_steps=60, diagnostics_every=10,
+                                  checkpoint_every_seconds=None), threads=1)
     late = ds.step >= 50
     assert int(late.sum()) == 2
     assert float(np.abs(ds.area_drift[late]).max()) < 1.5e-3

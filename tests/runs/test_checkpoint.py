@@ -108,11 +108,11 @@ def test_fingerprint_of_an_earlier_version_still_matches():
     assert ckpt.fingerprint(phi, grid, Params(filter_order=16)) != ckpt.fingerprint(phi, grid, Params())
     assert ckpt.fingerprint(phi, grid, Params(weno_weights="z")) != ckpt.fingerprint(phi, grid, Params())
     assert ckpt.fingerprint(phi, grid, Params(bending_form="eq2")) != ckpt.fingerprint(phi, grid, Params())
-    # constraint_area plays no part without the constraint: a run without one resumes; with one,
-    # the old checkpoints were of the "regularised" constraint
+    # constraint_area plays no part without the constraint: a run without one resumes whatever it
+    # says; with one, the old checkpoints were of the "regularised" constraint
     kappa = {"time_stepping": "stabilised", "area_constraint": 1e6}
-    assert ckpt.fingerprint(phi, grid, Params(constraint_area="regularised")) == ckpt.fingerprint(phi, grid, Params())
-    assert ckpt.fingerprint(phi, grid, Params(constraint_area="regularised", **kappa)) != \
+    assert ckpt.fingerprint(phi, grid, Params(constraint_area="corrected")) == ckpt.fingerprint(phi, grid, Params())
+    assert ckpt.fingerprint(phi, grid, Params(constraint_area="corrected", **kappa)) != \
         ckpt.fingerprint(phi, grid, Params(**kappa))
     for kw in ({"stabiliser_symbol": "selective"}, {"stabiliser_margin": 0.5}, {"time_accuracy": 0.05},
                {"time_stepping": "stabilised", "semi_implicit": True}, {"semi_implicit_bending": 2.0}):
@@ -244,12 +244,12 @@ def test_resume_with_redistancing_equals_the_uninterrupted_run(tmp_path, spread)
 
 
 def test_resume_keeps_the_bias_of_the_constraint_area(tmp_path):
-    """With the area constraint (``constraint_area: corrected``) the state carries the bias of
+    """With the measured area held (``constraint_area: corrected``) the state carries the bias of
     the held area and its ramp (``extras["area_bias"]``, measured every
     stepping.AREA_BIAS_EVERY = 25 steps): the checkpoint at step 30 falls inside a ramp, and the
     resumed run repeats the uninterrupted one (the explicit scheme at this dt: the constraint
     force uses the held area, whose bias a fresh start would re-measure)."""
-    params = {**PARAMS, "area_constraint": 1e3, "t_end": 3e-4}
+    params = {**PARAMS, "area_constraint": 1e3, "constraint_area": "corrected", "t_end": 3e-4}
     reference = simulate(PHI0, GRID, params, threads=1)
     path = tmp_path / "run.ckpt.npz"
     with pytest.raises(RuntimeError, match="node lost"):

@@ -177,8 +177,8 @@ properties:
         description: direction of the area-constraint force; shape = H delta n (default), variational = the exact gradient of the discrete area it holds (vesiflow.numerics.forces.area_gradient)
         enum: [shape, variational]
       constraint_area:
-        description: the area the constraint holds; corrected = vesiflow.numerics.integrals.area (fourth-order |grad phi|, less the smoothing bias m2 eps^2 int G; the diagnostics' area, default), regularised = int delta_eps with the forces' |grad phi| (before session 12)
-        enum: [corrected, regularised]
+        description: the area the constraint holds; regularised = int delta_eps with the forces' |grad phi| (default), corrected = the measured area vesiflow.numerics.integrals.area (fourth-order |grad phi|, less m2 eps^2 int G; the diagnostics' area) by a bias re-measured every 25 steps
+        enum: [regularised, corrected]
       # speed (issue 19)
       constraint_response_tol:
         description: stabilised stepping with an area constraint - the fluid response to the area gradient is reused while the gradient and dt change by at most this relative amount (0 - solved every step)

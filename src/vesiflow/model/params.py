@@ -25,7 +25,7 @@ _CHOICES = {
     "time_stepping": ("explicit", "stabilised"),
     "net_force": ("removed", "kept"),
     "area_gradient": ("shape", "variational"),
-    "constraint_area": ("corrected", "regularised"),
+    "constraint_area": ("regularised", "corrected"),
     "filter_order": _FILTER_ORDERS,
     # timeacc (issue 18)
     "stabiliser_symbol": ("isotropic", "selective"),
@@ -139,15 +139,20 @@ class Params:
     sets it (docs/validation.md, "64³ with the area constraint").
 
     ``constraint_area``: the area S that the constraint holds at its initial value S0.
-    ``"corrected"`` (default): the measured area :func:`vesiflow.numerics.integrals.area`
-    (∫ δ_ε dx with the fourth-order |∇φ|, less m₂ε²∫G ds; the diagnostics' ``area``), taken
-    as the regularised area of the force's gradient less its smoothing bias, which is
-    re-measured every 25 steps and ramped in (:meth:`vesiflow.model.stepping.Stepper.held_area`).
-    ``"regularised"``: ∫ δ_ε dx with the forces' second-order |∇φ| (before session 12). That
-    one carries a bias of order (Δx κ)² where a curvature radius spans few cells; where the
-    bias changes in a run (an under-resolved rim rounding off) the constraint holds it and
-    the membrane's area goes: the paper's ellipsoid at 64³ lost 0.5 % of its area in the
-    first 50 steps and kept it lost (docs/validation.md, "The constraint's area").
+    ``"regularised"`` (default): ∫ δ_ε dx with the forces' second-order |∇φ|, the area whose
+    gradient the constraint force follows. It carries a smoothing bias of order (Δx κ)² where a
+    curvature radius spans few cells, and where that bias changes in a run (an under-resolved
+    rim or neck rounding off) the membrane's measured area changes by as much: the paper's
+    ellipsoid at 64³ loses 0.5 % in its first 50 steps and keeps it lost, the default sweep's
+    dumbbells 0.1–0.2 %. ``"corrected"``: the measured area
+    :func:`vesiflow.numerics.integrals.area` (fourth-order |∇φ|, less m₂ε²∫G ds; the
+    diagnostics' ``area``), as the regularised area less its bias, re-measured every 25 steps
+    and ramped in (:meth:`vesiflow.model.stepping.Stepper.held_area`): it keeps the measured
+    area (ellipsoid −0.06 %), but while the bias drifts the total energy is not conserved by
+    the force's own energies, and the default sweep's dumbbells, whose area it restores over
+    the whole run, end with their energy creeping up (+4–8e-4 per record against ≤ 1e-4), so
+    the sweep does not use it; it is the choice for long runs from under-resolved shapes
+    (docs/validation.md, "The constraint's area").
 
     ``constraint_response_tol``: the implicit area constraint of the stabilised step needs the
     fluid's response w to the area gradient g (one more fluid solve); it is reused from the step
@@ -236,7 +241,7 @@ class Params:
     pinch_cells: float = 1.0
     net_force: str = "removed"
     area_gradient: str = "shape"
-    constraint_area: str = "corrected"
+    constraint_area: str = "regularised"
     # --- speed (issue 19): reuse of the implicit area constraint's fluid response ---
     constraint_response_tol: float = 0.02
     # --- timeacc (issue 18): time accuracy of the stabilised scheme -----------------------

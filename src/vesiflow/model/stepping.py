@@ -47,11 +47,11 @@ the step with the explicit constraint force, ``w`` the fluid response to g and
 ``X = ⟨g, u₀⟩ / (1 + (κ dt/S0) ⟨g, w⟩)`` (Sherman–Morrison). The step makes one fluid solve,
 with the force less the last step's multiplier times g, and reuses w while g and dt stay
 within ``Params.constraint_response_tol`` (:meth:`Stepper._fluid_step`); left explicit, a stiff
-constraint is unstable at the stabilised step. The area it holds is the measured area
-(``Params.constraint_area``, :meth:`Stepper.held_area`): the regularised ∫ δ_ε of the force's
-own gradient, less its smoothing bias, re-measured every :data:`AREA_BIAS_EVERY` steps and
-ramped in over the next ones (measured every step, the fourth-order |∇φ| of the measured area
-is not what g moves, and that feedback blew up a 16³ near-sphere). Time step: ``dt = dt_safety · min(dt_gain ·
+constraint is unstable at the stabilised step. The area it holds (``Params.constraint_area``,
+:meth:`Stepper.held_area`) is the regularised ∫ δ_ε whose gradient g is, or the measured area:
+that one less its smoothing bias, re-measured every :data:`AREA_BIAS_EVERY` steps and ramped in
+over the next ones (measured every step, the fourth-order |∇φ| of the measured area is not what
+g moves, and that feedback blew up a 16³ near-sphere). Time step: ``dt = dt_safety · min(dt_gain ·
 dt_bending, cfl Δx / max|uⁿ|)``, and a step whose new velocity violates the CFL condition is
 redone with ``dt_safety · cfl Δx / max|uⁿ⁺¹|`` (a fluid step only: the forces depend on φⁿ).
 Defaults ``stabiliser_bending = 0.3``, ``stabiliser_stretching = 0.1``, ``dt_gain = 100``: the
