@@ -160,6 +160,8 @@ def main(argv=None):
                     help="Params.redistance_spread: each correction applied over the next redistance_every steps")
     ap.add_argument("--redistance-tolerance", type=float,
                     help="Params.redistance_tolerance (default: none, redistance at every check)")
+    ap.add_argument("--constraint-area", choices=("regularised", "corrected"), default="regularised",
+                    help="Params.constraint_area: the area the constraint holds")
     ap.add_argument("--no-thin-safeguard", action="store_true")
     ap.add_argument("--family", help="--case sweep: the shape family (shapes.family)")
     ap.add_argument("--tau", type=float, help="--case sweep: the reduced volume")
@@ -184,11 +186,12 @@ def main(argv=None):
     p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, area_constraint=a.kappa,
                diagnostics_every=a.every or c["every"], redistance_every=a.redistance_every,
                redistance_tolerance=a.redistance_tolerance, redistance_spread=a.redistance_spread,
-               checkpoint_every_seconds=300.0, **(SWEEP_RUN if a.case == "sweep" else {}))
+               constraint_area=a.constraint_area, checkpoint_every_seconds=300.0, **(SWEEP_RUN if a.case == "sweep" else {}))
     label = (f"{a.case}{' ' + a.family + ' tau=' + str(a.tau) if a.family else ''} N={n} gain={gain:g} kappa={a.kappa:g} t_end={t_end:g} "
              f"redistance_every={a.redistance_every}" +
              (f" redistance_tolerance={a.redistance_tolerance:g}" if a.redistance_tolerance is not None else "") +
-             (" spread" if a.redistance_spread else "") + (" no-thin-safeguard" if a.no_thin_safeguard else ""))
+             (" spread" if a.redistance_spread else "") + (" no-thin-safeguard" if a.no_thin_safeguard else "") +
+             (f" constraint_area={a.constraint_area}" if a.constraint_area != "regularised" else ""))
     t0 = time.perf_counter()
     try:
         ds = simulate(phi0, grid, p, threads=a.threads, checkpoint=a.checkpoint, live_diagnostics=a.live)
