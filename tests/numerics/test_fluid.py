@@ -841,6 +841,28 @@ def test_subtract_scaled(rng):
         F.subtract_scaled((u[0][:, ::2],), (w[0][:, ::2],), 1.0)
 
 
+
+def test_max_abs_bits_is_numpys_max(rng):
+    """The maximum over the int64 bit patterns of |x| is NumPy's ``np.abs(x).max()`` exactly
+    (a maximum has no round-off: the same entry is picked) on random data of mixed signs and
+    scales, signed zeros, subnormals and infinities; any NaN (either sign, any payload) gives
+    NaN; an array of zeros gives 0."""
+    x = rng.standard_normal(10_001) * 10.0 ** rng.integers(-300, 300, 10_001)
+    assert F._max_abs_bits(x.view(np.int64)) == np.abs(x).max()
+    y = np.array([-0.0, 0.0, 5e-324, -2.2e-308, -1.5, 1.25])
+    assert F._max_abs_bits(y.view(np.int64)) == 1.5
+    assert F._max_abs_bits(np.zeros(7).view(np.int64)) == 0.0
+    for top in (np.inf, -np.inf):
+        z = x.copy()
+        z[17] = top
+        assert F._max_abs_bits(z.view(np.int64)) == np.inf
+    for bits in (0x7FF8000000000000, 0xFFF8000000000000, 0x7FF0000000000001, 0xFFFFFFFFFFFFFFFF):
+        z = x.copy()
+        z.view(np.uint64)[4321] = bits
+        assert np.isnan(z[4321])
+        assert math.isnan(F._max_abs_bits(z.view(np.int64)))
+
+
 # ================================================ the right-hand side against the stored products
 @njit
 def _rhs_wall_stored(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz,

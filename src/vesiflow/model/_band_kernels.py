@@ -23,10 +23,21 @@ from numba import njit
 from vesiflow.numerics._force_kernels import _d1
 
 
+@njit(inline="always", cache=True)
+def _cell_change(ins, i, im, ip, j, jm, jp, k, km, kp):
+    """1 where ``ins`` at (i, j, k) differs from one of its six neighbours (im, ip, … their
+    indices; a cell on a wall passes its own index for the missing one: ``s ^ s`` is 0)."""
+    s = ins[i, j, k]
+    return ((s ^ ins[im, j, k]) | (s ^ ins[ip, j, k]) | (s ^ ins[i, jm, k]) | (s ^ ins[i, jp, k])
+            | (s ^ ins[i, j, km]) | (s ^ ins[i, j, kp]))
+
+
 @njit(cache=True)
 def _sign_changes(phi, change):
     """``change[c] = 1`` where φ < 0 differs from a face neighbour's; returns the box
-    ``(lo, hi)`` of those cells (int64[3] each, hi exclusive; lo = shape, hi = 0 if none)."""
+    ``(lo, hi)`` of those cells (int64[3] each, hi exclusive; lo = shape, hi = 0 if none).
+    φ needs ≥ 2 cells along z. The first and last cell of each row along z are taken apart,
+    so that the loop over the row's inside has no branch (and vectorises)."""
     nx, ny, nz = phi.shape
     ins = np.empty((nx, ny, nz), dtype=np.uint8)
     for i in range(nx):
@@ -36,27 +47,24 @@ def _sign_changes(phi, change):
     kany = np.zeros(nz, dtype=np.uint8)
     lo = np.array([nx, ny, nz])
     hi = np.zeros(3, dtype=np.int64)
+    last = nz - 1
     for i in range(nx):
+        im, ip = max(i - 1, 0), min(i + 1, nx - 1)
         for j in range(ny):
-            row = 0
-            for k in range(nz):
-                s = ins[i, j, k]
-                c = 0
-                if i > 0:
-                    c |= s ^ ins[i - 1, j, k]
-                if i < nx - 1:
-                    c |= s ^ ins[i + 1, j, k]
-                if j > 0:
-                    c |= s ^ ins[i, j - 1, k]
-                if j < ny - 1:
-                    c |= s ^ ins[i, j + 1, k]
-                if k > 0:
-                    c |= s ^ ins[i, j, k - 1]
-                if k < nz - 1:
-                    c |= s ^ ins[i, j, k + 1]
+            jm, jp = max(j - 1, 0), min(j + 1, ny - 1)
+            c = _cell_change(ins, i, im, ip, j, jm, jp, 0, 0, 1)
+            change[i, j, 0] = c
+            kany[0] |= c
+            row = c
+            for k in range(1, last):
+                c = _cell_change(ins, i, im, ip, j, jm, jp, k, k - 1, k + 1)
                 change[i, j, k] = c
                 kany[k] |= c
                 row |= c
+            c = _cell_change(ins, i, im, ip, j, jm, jp, last, last - 1, last)
+            change[i, j, last] = c
+            kany[last] |= c
+            row |= c
             if row:
                 lo[0] = min(lo[0], i)
                 hi[0] = max(hi[0], i + 1)

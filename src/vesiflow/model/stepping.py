@@ -684,7 +684,7 @@ class Stepper:
         a = c * _dot(g, vw[local])
         x = (g_u + guess * a) / (1.0 + a)         # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
         y = x - guess
-        self._speed = (u, fluid.subtract_scaled(u, w, y))   # u −= y w, and max |u| (one pass)
+        self._speed = (u, fluid.subtract_scaled(u, w, y))   # u −= y w, and max |u|
         v -= y * vw
         fluid.subtract_scaled((p,), (pw,), y)
         self.fluid.pressure = p

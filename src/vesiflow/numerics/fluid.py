@@ -631,23 +631,40 @@ def _velocity_summary_wall(ux, uy, uz, ihx, ihy, ihz):
 
 @njit(cache=True)
 def _subtract_scaled(a, b, y):
-    """``a −= y b`` in place over two flat arrays; returns ``max |a|`` after (NaN if any entry
-    is NaN, as NumPy's ``max``)."""
-    top = 0.0
-    bad = False
+    """``a −= y b`` in place over two flat arrays."""
     for m in range(a.size):
-        v = a[m] - y * b[m]
-        a[m] = v
-        x = abs(v)
-        top = max(top, x)
-        bad |= x != x
-    return np.nan if bad else top
+        a[m] = a[m] - y * b[m]
+
+
+#: All bits of a float64 but its sign, as an int64 (``bits & _ABS_BITS`` are the bits of |x|)
+_ABS_BITS = np.int64(0x7FFFFFFFFFFFFFFF)
+#: The bits of +inf: the bits of |x| exceed them exactly when x is NaN
+_INF_BITS = np.int64(0x7FF0000000000000)
+
+
+@njit(cache=True)
+def _max_abs_bits(bits):
+    """``max |x|`` over a flat float64 array given as its int64 view ``bits`` (NaN if any entry
+    is NaN). For non-negative doubles the order of their bit patterns, read as integers, is the
+    order of the values (NaN's above +inf's), so the maximum is taken over integers: a reduction
+    that the compiler vectorises, unlike a float ``max`` chain (whose NaN rules keep it scalar).
+    Exact: the result is one of the entries."""
+    top = np.int64(0)
+    for m in range(bits.size):
+        x = bits[m] & _ABS_BITS
+        top = x if x > top else top
+    if top > _INF_BITS:
+        return np.nan
+    out = np.empty(1, dtype=np.int64)
+    out[0] = top
+    return out.view(np.float64)[0]
 
 
 def subtract_scaled(u, w, y: float) -> float:
     """``u_a −= y w_a`` in place for every array of the sequence ``u`` (the three faces of a
-    velocity, or one pressure) with ``w`` of the same shapes, in one pass each without a
-    temporary; returns ``max |u|`` after the update (NaN if any entry is NaN). The rank-one
+    velocity, or one pressure) with ``w`` of the same shapes, without a temporary; returns
+    ``max |u|`` after the update (NaN if any entry is NaN), taken by a second pass over each
+    updated array while it is still in cache (:func:`_max_abs_bits`). The rank-one
     correction of the implicit area constraint (:mod:`vesiflow.model.stepping`); equal bit for
     bit to NumPy's ``u_a -= y * w_a``."""
     top = 0.0
@@ -655,7 +672,9 @@ def subtract_scaled(u, w, y: float) -> float:
         if ua.shape != wa.shape or not ua.flags.c_contiguous or ua.dtype != np.float64:
             raise ValueError(f"subtract_scaled needs C-contiguous float64 arrays of equal shapes, got "
                              f"{ua.shape} {ua.dtype} and {wa.shape}")
-        m = _subtract_scaled(ua.reshape(-1), np.ascontiguousarray(wa, dtype=np.float64).reshape(-1), float(y))
+        flat = ua.reshape(-1)
+        _subtract_scaled(flat, np.ascontiguousarray(wa, dtype=np.float64).reshape(-1), float(y))
+        m = _max_abs_bits(flat.view(np.int64))
         top = top if top != top else (m if m != m else max(top, m))   # NaN sticks
     return float(top)
 
