@@ -197,3 +197,49 @@ def test_dst1_rfft_steps_are_the_fftw_steps():
     assert _max_rel(sa.u, sb.u) <= 1e-11
     assert abs(a._multiplier - b._multiplier) <= 1e-10 * abs(b._multiplier)
     assert a.response_solves == b.response_solves and sa.t == pytest.approx(sb.t, rel=1e-12)
+
+
+def test_scatter_buffer_zeroes_only_what_it_wrote(rng):
+    """``_ScatterBuffer.put`` gives the scattered field of a fresh array (values on the slices,
+    0 elsewhere) whatever it held before: boxes that shrink, grow, move and span the grid."""
+    shape = (9, 10, 11)
+    buf = stepping._ScatterBuffer(shape)
+    for box in [(slice(2, 7), slice(1, 9), slice(3, 8)), (slice(3, 6), slice(2, 5), slice(4, 6)),
+                (slice(0, 9), slice(0, 10), slice(0, 11)), (slice(5, 9), slice(0, 3), slice(7, 11)),
+                (slice(None),) * 3, (slice(5, 9), slice(0, 3), slice(7, 11))]:
+        values = rng.standard_normal((3,) + np.zeros(shape)[box].shape)
+        ref = np.zeros((3,) + shape)
+        ref[(Ellipsis,) + box] = values
+        assert buf.put(box, values) is buf.array
+        np.testing.assert_array_equal(buf.array, ref)
+
+
+def test_force_buffers_give_the_steps_of_fresh_arrays(monkeypatch):
+    """The stepped force in reused buffers (the force and the force less the constraint's guess,
+    each zeroing only its last box) against fresh full-grid arrays each step (what the step did
+    before): 12 steps of 24³ from rest, φ, u, p and the multiplier identical bit for bit;
+    :attr:`Stepper.last_force` is the geometry's scattered force exactly after every step."""
+    grid = Grid(24)
+    params = Params(time_stepping="stabilised", area_constraint=1e6, dt_gain=1000.0)
+
+    def run(fresh):
+        st = stepping.Stepper(grid, params, threads=1)
+        s = st.initial_state(_prolate(24))
+        for _ in range(12):
+            s0 = s
+            s = st.step(s, st.stable_dt(s))
+            geo = st.geometry(s0)
+            assert np.array_equal(st.last_force, geo.scatter(geo.box_force(st.reference_area)))
+        return st, s
+
+    st, s = run(False)
+    with monkeypatch.context() as m:
+        def fresh_put(self, slices, values):
+            out = np.zeros((3,) + grid.shape)
+            out[(Ellipsis,) + slices] = values
+            return out
+        m.setattr(stepping._ScatterBuffer, "put", fresh_put)
+        ref_st, ref = run(True)
+    assert st._multiplier != 0.0 and st._multiplier == ref_st._multiplier
+    assert np.array_equal(s.phi, ref.phi) and np.array_equal(s.p, ref.p) and np.array_equal(s.r0, ref.r0)
+    assert all(np.array_equal(a, b) for a, b in zip(s.u, ref.u))

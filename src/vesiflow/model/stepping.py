@@ -494,6 +494,24 @@ class BandGeometry:
                 "willmore": self.integrate(geo.H ** 2 * geo.delta_field)}
 
 
+class _ScatterBuffer:
+    """A full-grid ``(3, *shape)`` array, zero outside the slices last written into it and
+    reused from step to step: :meth:`put` zeroes the previous slices only (where a fresh
+    scattered field, :meth:`BandGeometry.scatter`, zeroes and writes the whole grid each step)."""
+
+    def __init__(self, shape: tuple):
+        self.array = np.zeros((3,) + tuple(shape))
+        self._slices: tuple | None = None
+
+    def put(self, slices: tuple, values: np.ndarray) -> np.ndarray:
+        """:attr:`array`, now ``values`` on the three ``slices`` and 0 elsewhere."""
+        if self._slices is not None and self._slices != slices:
+            self.array[(Ellipsis,) + self._slices] = 0.0
+        self.array[(Ellipsis,) + slices] = values
+        self._slices = slices
+        return self.array
+
+
 def _dot(a: np.ndarray, b: np.ndarray) -> float:
     """``Σ a·b`` over all entries of two ``(3, nx, ny, nz)`` arrays, without BLAS (``np.vdot`` calls OpenBLAS, whose threads spin
     after each call and took a one-thread 32³ step from 22 to 58 ms of CPU time)."""
@@ -555,8 +573,13 @@ class Stepper:
         self.box = box
         self.timings = timings
         self.last_geometry: BandGeometry | None = None
+        #: the full-grid force of the last step: one array, rewritten by each step
         self.last_force: np.ndarray | None = None
         self.last_dt: float | None = None
+        #: the force (:attr:`last_force`) and the force less the constraint's guess that the
+        #: fluid step gets (:meth:`_fluid_step`), each zero outside the exact part of the box
+        self._force_buffer = _ScatterBuffer(grid.shape)
+        self._shifted_buffer = _ScatterBuffer(grid.shape)
         #: steps shortened by the CFL rejection rule (stabilised, adaptive dt)
         self.rejections = 0
         #: fluid solves for the implicit constraint's response (:meth:`_constraint_response`)
@@ -671,10 +694,8 @@ class Stepper:
         local = (Ellipsis,) + (geo.exact_in_transport if tbox is not None else geo.exact_slices)
         guess = self._multiplier
         if guess != 0.0:
-            saved = force[cells].copy()
-            force[cells] -= guess * g
-            u, p = self.fluid.step(state.u, force, dt, p=state.p)
-            force[cells] = saved
+            shifted = self._shifted_buffer.put(geo.exact_slices, force[cells] - guess * g)
+            u, p = self.fluid.step(state.u, shifted, dt, p=state.p)
         else:
             u, p = self.fluid.step(state.u, force, dt, p=state.p)
         v = fluid.faces_to_centers(u, box=tbox)
@@ -774,10 +795,11 @@ class Stepper:
         (:meth:`_cfl_rejection`). The step taken is ``new.t − state.t`` (also :attr:`last_dt`)."""
         t0 = _time.perf_counter()
         if self.predictor is not None:
-            geo, force = self._predicted_force(state, dt)
+            geo, box_force = self._predicted_force(state, dt)
         else:
             geo = self.geometry(state)
-            force = geo.scatter(geo.box_force(self.reference_area))
+            box_force = geo.box_force(self.reference_area)
+        force = self._force_buffer.put(geo.exact_slices, box_force[(Ellipsis,) + geo.inner])
         self.last_geometry, self.last_force = geo, force
         t0 = self._lap("forces", t0)
         u, p, v = self._fluid_step(state, geo, force, dt)
@@ -811,7 +833,7 @@ class Stepper:
         return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=extras)
 
     def _predicted_force(self, state: State, dt: float):
-        """``(geo, force)`` of the semi-implicit step (:mod:`vesiflow.numerics.semi_implicit`):
+        """``(geo, box_force)`` of the semi-implicit step (:mod:`vesiflow.numerics.semi_implicit`):
         the geometry of the prediction φ̃ = G φⁿ (+ the volume-restoring constant), with the
         stretch |∇φ|/r0 carried over into r̃0 = r0 |∇φ̃|/|∇φ|, and its force, whose area
         constraint measures the area of φⁿ. A CFL retry of the step keeps this force (that of
@@ -829,7 +851,7 @@ class Stepper:
                 s_t = self.predictor.stretch(s, state.phi, dt, p.lam, p.We, p.semi_implicit_stretching, cells)
                 r0_t *= s / s_t
         geo = BandGeometry(phi_t, self.grid, self.params, r0_t, box=self.box)
-        return geo, geo.scatter(geo.box_force(self.reference_area, area=area))
+        return geo, geo.box_force(self.reference_area, area=area)
 
     def spread_redistancing(self, phi: np.ndarray, extras: dict) -> dict:
         """``Params.redistance_spread``: :meth:`redistance` of ``phi``, kept as increments to apply
