@@ -243,3 +243,69 @@ def test_force_buffers_give_the_steps_of_fresh_arrays(monkeypatch):
     assert st._multiplier != 0.0 and st._multiplier == ref_st._multiplier
     assert np.array_equal(s.phi, ref.phi) and np.array_equal(s.p, ref.p) and np.array_equal(s.r0, ref.r0)
     assert all(np.array_equal(a, b) for a, b in zip(s.u, ref.u))
+
+
+def _fluid_step_before(self, state, geo, force, dt):
+    """``Stepper._fluid_step`` as it was before the rank-one term went into the fluid solver's
+    correction pass (main at 0e62f17): the shifted force written into the force's box and
+    restored, the response after the step, the update by ``subtract_scaled``."""
+    kappa = self.params.area_constraint
+    tbox = self._transport_box(geo)
+    g = geo.area_gradient()[(Ellipsis,) + geo.inner]
+    cells = (Ellipsis,) + geo.exact_slices
+    local = (Ellipsis,) + (geo.exact_in_transport if tbox is not None else geo.exact_slices)
+    guess = self._multiplier
+    if guess != 0.0:
+        saved = force[cells].copy()
+        force[cells] -= guess * g
+        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        force[cells] = saved
+    else:
+        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+    v = fluid.faces_to_centers(u, box=tbox)
+    w, pw, vw = self._constraint_response(geo, g, dt, tbox)
+    c = kappa * dt * self.grid.cell_volume / self.reference_area
+    g_u = c * stepping._dot(g, v[local])
+    a = c * stepping._dot(g, vw[local])
+    x = (g_u + guess * a) / (1.0 + a)
+    y = x - guess
+    self._speed = (u, fluid.subtract_scaled(u, w, y))
+    v -= y * vw
+    fluid.subtract_scaled((p,), (pw,), y)
+    self.fluid.pressure = p
+    self._multiplier = x
+    return u, p, v
+
+
+@pytest.mark.parametrize("box", [True, False])
+def test_fused_constraint_step_is_the_step_before(box, monkeypatch):
+    """The stabilised step with the constraint's rank-one term in the fluid solver's correction
+    pass (:class:`fluid.RankOne`) and the force in reused buffers against the step before
+    (:func:`_fluid_step_before`, fresh scattered forces), 14 steps of 24³ from rest with the
+    default response tolerance (reused and fresh responses): φ, r0, u, p, the multiplier, the
+    speed and the response count identical bit for bit; on the band box and the full grid."""
+    grid = Grid(24)
+    params = Params(time_stepping="stabilised", area_constraint=1e6, dt_gain=1000.0)
+
+    def run():
+        st = stepping.Stepper(grid, params, threads=1, box=box)
+        s = st.initial_state(_prolate(24))
+        speeds = []
+        for _ in range(14):
+            s = st.step(s, st.stable_dt(s, speed=st.last_speed))
+            speeds.append(st.last_speed)
+        return st, s, speeds
+
+    st, s, speeds = run()
+    with monkeypatch.context() as m:
+        def fresh_put(self, slices, values):
+            out = np.zeros((3,) + grid.shape)
+            out[(Ellipsis,) + slices] = values
+            return out
+        m.setattr(stepping._ScatterBuffer, "put", fresh_put)
+        m.setattr(stepping.Stepper, "_fluid_step", _fluid_step_before)
+        ref_st, ref, ref_speeds = run()
+    assert 1 < st.response_solves == ref_st.response_solves < 14
+    assert st._multiplier != 0.0 and st._multiplier == ref_st._multiplier and speeds == ref_speeds
+    assert np.array_equal(s.phi, ref.phi) and np.array_equal(s.p, ref.p) and np.array_equal(s.r0, ref.r0)
+    assert all(np.array_equal(a, b) for a, b in zip(s.u, ref.u))
