@@ -863,55 +863,6 @@ def test_max_abs_bits_is_numpys_max(rng):
         assert math.isnan(F._max_abs_bits(z.view(np.int64)))
 
 
-
-@pytest.mark.parametrize("boundary", ["wall", "periodic"])
-@pytest.mark.parametrize("shape", [(12, 10, 14), (9, 13, 8)])
-def test_rank_one_step_is_the_step_then_the_update(shape, boundary, rng):
-    """``FluidSolver.step(rank_one=…)`` (walled: the term in the correction's pass, y from the
-    centre velocity of the corrected velocity on the box) against the plain step followed by
-    ``subtract_scaled`` of u and p with the y that ``coefficient`` gives on ``faces_to_centers``
-    of the plain step's velocity (what the stepping did before): u, p, y and the centres
-    (updated in place by ``coefficient``) identical bit for bit, boxes inside, at the walls
-    and None (all cells); a stabilised solver, convection on; a bad ``w`` is refused."""
-    g = Grid(shape, upper=(1.0, 0.9, 1.3))
-    kw = dict(Re=0.05, boundary=boundary, threads=1, stabiliser=(2e-6, 3e-4))
-    u = random_velocity(g, rng, boundary)
-    f = rng.standard_normal((3,) + g.shape)
-    p = rng.standard_normal(g.shape)
-    w = random_velocity(g, rng, boundary)
-    pw = rng.standard_normal(g.shape)
-    vw = rng.standard_normal((3,) + g.shape)
-    weight = rng.standard_normal((3,) + g.shape)
-    full = tuple(slice(0, n) for n in g.shape)
-    for box in [(slice(2, 7), slice(1, 8), slice(3, 6)), (slice(0, 5), slice(4, shape[1]), slice(0, shape[2])),
-                None]:
-        sub = (slice(None),) + (box if box is not None else full)
-
-        def coefficient(v):
-            y = 0.3 + 1e-3 * float(np.einsum("ijkl,ijkl->", weight[sub], v))
-            v -= y * vw[sub]
-            return y
-
-        ref_solver = F.FluidSolver(g, **kw)
-        u_ref, p_ref = ref_solver.step(u, f, 1e-3, p=p)
-        v_ref = F.faces_to_centers(u_ref, box=box)
-        y_ref = coefficient(v_ref)
-        top = F.subtract_scaled(u_ref, w, y_ref)
-        F.subtract_scaled((p_ref,), (pw,), y_ref)
-        one = F.RankOne(w, pw, box, coefficient)
-        solver_ = F.FluidSolver(g, **kw)
-        u_new, p_new = solver_.step(u, f, 1e-3, p=p, rank_one=one)
-        assert one.y == y_ref
-        np.testing.assert_array_equal(one.centers, v_ref)
-        for a, b in zip(u_new, u_ref):
-            np.testing.assert_array_equal(a, b)
-        np.testing.assert_array_equal(p_new, p_ref)
-        assert solver_.pressure is p_new
-        assert F.max_abs(u_new) == top == max(float(np.abs(c).max()) for c in u_ref)
-    with pytest.raises(ValueError, match="rank_one.w"):
-        F.FluidSolver(g, **kw).step(u, f, 1e-3, p=p, rank_one=F.RankOne(w[:2], pw, None, coefficient))
-
-
 # ================================================ the right-hand side against the stored products
 @njit
 def _rhs_wall_stored(ux, uy, uz, fcen, fx, fy, fz, centred, p, alpha, re_conv, ihx, ihy, ihz, bx, by, bz,

@@ -677,9 +677,7 @@ class Stepper:
         ``f − x̃ g`` is ``u₁ = u₀ − x̃ w`` for a guess x̃ of the multiplier x (the last step's);
         the rest, ``−(x − x̃) w``, is added with the response at hand
         (:meth:`_constraint_response`, solved afresh only when g or dt have moved beyond
-        ``params.constraint_response_tol``), by the fluid solver in its correction's pass
-        (:class:`~vesiflow.numerics.fluid.RankOne`: x from u₁ on the box, then u₁ and the term
-        written at once). With ``a = c ⟨g, w⟩`` the multiplier is
+        ``params.constraint_response_tol``). With ``a = c ⟨g, w⟩`` the multiplier is
         ``x = (c ⟨g, u₁⟩ + x̃ a) / (1 + a)``, so ``x = c ⟨g, uⁿ⁺¹⟩`` holds exactly whichever
         response is used, and a stale response errs only by ``(x − x̃)(w − w̃)`` (second order
         in the two small changes; exact when the response was solved this step).
@@ -695,27 +693,24 @@ class Stepper:
         cells = (Ellipsis,) + geo.exact_slices
         local = (Ellipsis,) + (geo.exact_in_transport if tbox is not None else geo.exact_slices)
         guess = self._multiplier
+        if guess != 0.0:
+            shifted = self._shifted_buffer.put(geo.exact_slices, force[cells] - guess * g)
+            u, p = self.fluid.step(state.u, shifted, dt, p=state.p)
+        else:
+            u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        v = fluid.faces_to_centers(u, box=tbox)
         w, pw, vw = self._constraint_response(geo, g, dt, tbox)
         c = kappa * dt * self.grid.cell_volume / self.reference_area
+        g_u = c * _dot(g, v[local])
         a = c * _dot(g, vw[local])
-        found = {}
-
-        def coefficient(v):
-            """y = x − x̃ from the centre velocity v of u₁ on the box, and v −= y v_w."""
-            g_u = c * _dot(g, v[local])
-            x = (g_u + guess * a) / (1.0 + a)         # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
-            y = x - guess
-            v -= y * vw
-            found["x"] = x
-            return y
-
-        if guess != 0.0:
-            force = self._shifted_buffer.put(geo.exact_slices, force[cells] - guess * g)
-        rank_one = fluid.RankOne(w, pw, tbox, coefficient)
-        u, p = self.fluid.step(state.u, force, dt, p=state.p, rank_one=rank_one)   # u₁ − y w, p₁ − y p_w
-        self._speed = (u, fluid.max_abs(u))
-        self._multiplier = found["x"]
-        return u, p, rank_one.centers
+        x = (g_u + guess * a) / (1.0 + a)         # (κ dt / S0) ⟨g, uⁿ⁺¹⟩
+        y = x - guess
+        self._speed = (u, fluid.subtract_scaled(u, w, y))   # u −= y w, and max |u|
+        v -= y * vw
+        fluid.subtract_scaled((p,), (pw,), y)
+        self.fluid.pressure = p
+        self._multiplier = x
+        return u, p, v
 
     def _constraint_response(self, geo, g, dt, tbox=None):
         """``(w, p_w, v_w)``: the fluid step from rest with the force g (the exact part of the

@@ -132,8 +132,6 @@ __all__ = [
     "convection",
     "velocity_summary",
     "subtract_scaled",
-    "max_abs",
-    "RankOne",
 ]
 
 BOUNDARIES = ("wall", "periodic")
@@ -584,21 +582,9 @@ def _div_wall(wx, wy, wz, ihx, ihy, ihz, rot, p, d, p_new):
                 p_new[i, j, k] = p[i, j, k] - rot * v
 
 
-@njit(cache=True, inline="always")
-def _corrected(w, psi, ih, i, j, k, di, dj, dk):
-    """The corrected velocity ``w − ∂ψ`` on the interior face (i, j, k) of the axis of
-    (di, dj, dk) (its unit offset): ``w[i, j, k] − (ψ[i, j, k] − ψ[i − di, j − dj, k − dk]) / h``."""
-    return w[i, j, k] - (psi[i, j, k] - psi[i - di, j - dj, k - dk]) * ih
-
-
 @njit(parallel=True, cache=True)
-def _correct_wall(wx, wy, wz, psi, ihx, ihy, ihz, alpha, ox, oy, oz, p_new, y=0.0, rx=None, ry=None, rz=None,
-                  rp=None):
-    """``o = w − G ψ`` on the interior faces (0 on the walls) and ``p_new += α ψ``; with the
-    rank-one term (``rx, ry, rz, rp`` given; the velocity's arrays of the shapes of ``o``, the
-    pressure's of ``p_new``) ``o = (w − G ψ) − y r`` and ``p_new = (p_new + α ψ) − y r_p`` in the
-    same pass (the two operations of the update after the step, in their order: bit for bit
-    the same numbers). Numba compiles the two cases apart (a None argument prunes its branch)."""
+def _correct_wall(wx, wy, wz, psi, ihx, ihy, ihz, alpha, ox, oy, oz, p_new):
+    """``o = w − G ψ`` on the interior faces (0 on the walls) and ``p_new += α ψ``."""
     nx, ny, nz = psi.shape
     for i in prange(nx + 1):
         for j in range(ny):
@@ -606,58 +592,21 @@ def _correct_wall(wx, wy, wz, psi, ihx, ihy, ihz, alpha, ox, oy, oz, p_new, y=0.
                 if i == 0 or i == nx:
                     ox[i, j, k] = 0.0
                 else:
-                    v = _corrected(wx, psi, ihx, i, j, k, 1, 0, 0)
-                    if rx is not None:
-                        v = v - y * rx[i, j, k]
-                    ox[i, j, k] = v
+                    ox[i, j, k] = wx[i, j, k] - (psi[i, j, k] - psi[i - 1, j, k]) * ihx
     for i in prange(nx):
         for j in range(ny + 1):
             for k in range(nz):
                 if j == 0 or j == ny:
                     oy[i, j, k] = 0.0
                 else:
-                    v = _corrected(wy, psi, ihy, i, j, k, 0, 1, 0)
-                    if ry is not None:
-                        v = v - y * ry[i, j, k]
-                    oy[i, j, k] = v
+                    oy[i, j, k] = wy[i, j, k] - (psi[i, j, k] - psi[i, j - 1, k]) * ihy
         for j in range(ny):
             oz[i, j, 0] = 0.0
             oz[i, j, nz] = 0.0
             for k in range(1, nz):
-                v = _corrected(wz, psi, ihz, i, j, k, 0, 0, 1)
-                if rz is not None:
-                    v = v - y * rz[i, j, k]
-                oz[i, j, k] = v
+                oz[i, j, k] = wz[i, j, k] - (psi[i, j, k] - psi[i, j, k - 1]) * ihz
             for k in range(nz):
-                v = p_new[i, j, k] + alpha * psi[i, j, k]
-                if rp is not None:
-                    v = v - y * rp[i, j, k]
-                p_new[i, j, k] = v
-
-
-@njit(parallel=True, cache=True)
-def _corrected_centers(wx, wy, wz, psi, ihx, ihy, ihz, lo0, lo1, lo2, out):
-    """``out`` (3, *box) ← the cell-centre average (:func:`faces_to_centers`: ``(right + left)
-    · ½``) of the corrected velocity ``w − G ψ`` of :func:`_correct_wall` (0 on the walls) on the
-    box of cells starting at (lo0, lo1, lo2), before any rank-one term; the same numbers as
-    :func:`faces_to_centers` of :func:`_correct_wall`'s result."""
-    nx, ny, nz = psi.shape
-    _, mx, my, mz = out.shape
-    for a in prange(mx):
-        i = lo0 + a
-        for b in range(my):
-            j = lo1 + b
-            for c in range(mz):
-                k = lo2 + c
-                left = _corrected(wx, psi, ihx, i, j, k, 1, 0, 0) if i > 0 else 0.0
-                right = _corrected(wx, psi, ihx, i + 1, j, k, 1, 0, 0) if i + 1 < nx else 0.0
-                out[0, a, b, c] = (right + left) * 0.5
-                left = _corrected(wy, psi, ihy, i, j, k, 0, 1, 0) if j > 0 else 0.0
-                right = _corrected(wy, psi, ihy, i, j + 1, k, 0, 1, 0) if j + 1 < ny else 0.0
-                out[1, a, b, c] = (right + left) * 0.5
-                left = _corrected(wz, psi, ihz, i, j, k, 0, 0, 1) if k > 0 else 0.0
-                right = _corrected(wz, psi, ihz, i, j, k + 1, 0, 0, 1) if k + 1 < nz else 0.0
-                out[2, a, b, c] = (right + left) * 0.5
+                p_new[i, j, k] += alpha * psi[i, j, k]
 
 
 @njit(cache=True)
@@ -711,50 +660,23 @@ def _max_abs_bits(bits):
     return out.view(np.float64)[0]
 
 
-def max_abs(arrays) -> float:
-    """``max |a|`` over every entry of the C-contiguous float64 arrays of the sequence
-    ``arrays`` (NaN if any entry is NaN), by :func:`_max_abs_bits`: equal to NumPy's
-    ``max(np.abs(a).max() for a in arrays)``."""
-    top = 0.0
-    for a in arrays:
-        if not a.flags.c_contiguous or a.dtype != np.float64:
-            raise ValueError(f"max_abs needs C-contiguous float64 arrays, got {a.dtype} {a.shape}")
-        m = _max_abs_bits(a.reshape(-1).view(np.int64))
-        top = top if top != top else (m if m != m else max(top, m))   # NaN sticks
-    return float(top)
-
-
 def subtract_scaled(u, w, y: float) -> float:
     """``u_a −= y w_a`` in place for every array of the sequence ``u`` (the three faces of a
     velocity, or one pressure) with ``w`` of the same shapes, without a temporary; returns
-    ``max |u|`` after the update (NaN if any entry is NaN, :func:`max_abs`). Equal bit for bit
-    to NumPy's ``u_a -= y * w_a``. (:meth:`FluidSolver.step` takes such an update into its
-    correction pass with ``rank_one``, :class:`RankOne`.)"""
+    ``max |u|`` after the update (NaN if any entry is NaN), taken by a second pass over each
+    updated array while it is still in cache (:func:`_max_abs_bits`). The rank-one
+    correction of the implicit area constraint (:mod:`vesiflow.model.stepping`); equal bit for
+    bit to NumPy's ``u_a -= y * w_a``."""
+    top = 0.0
     for ua, wa in zip(u, w):
         if ua.shape != wa.shape or not ua.flags.c_contiguous or ua.dtype != np.float64:
             raise ValueError(f"subtract_scaled needs C-contiguous float64 arrays of equal shapes, got "
                              f"{ua.shape} {ua.dtype} and {wa.shape}")
-        _subtract_scaled(ua.reshape(-1), np.ascontiguousarray(wa, dtype=np.float64).reshape(-1), float(y))
-    return max_abs(u)
-
-
-class RankOne:
-    """A rank-one term ``−y (w, p_w)`` that :meth:`FluidSolver.step` subtracts from the step's
-    velocity and pressure, with y known only from the step's own velocity: ``y =
-    coefficient(v)``, v the cell-centre average (:func:`faces_to_centers`) of the velocity before
-    the term on the cells of ``box`` (three slices ``slice(lo, hi)``, or None: every cell).
-    ``coefficient`` may update v in place. After the step, :attr:`y` is y and :attr:`centers`
-    that v. (The implicit area constraint of :mod:`vesiflow.model.stepping`: w is its response,
-    y the multiplier's correction; walled, the term is taken in the correction's pass, which
-    writes 0 on the wall faces: w must be 0 there, as a step's velocity is.)"""
-
-    def __init__(self, w, pw, box, coefficient):
-        self.w = tuple(w)
-        self.pw = pw
-        self.box = box
-        self.coefficient = coefficient
-        self.y: float | None = None
-        self.centers: np.ndarray | None = None
+        flat = ua.reshape(-1)
+        _subtract_scaled(flat, np.ascontiguousarray(wa, dtype=np.float64).reshape(-1), float(y))
+        m = _max_abs_bits(flat.view(np.int64))
+        top = top if top != top else (m if m != m else max(top, m))   # NaN sticks
+    return float(top)
 
 
 def velocity_summary(u, grid: Grid, boundary: str | None = None) -> tuple[float, float, float]:
@@ -1224,8 +1146,7 @@ class FluidSolver:
         return (out, psi) if return_potential else out
 
     # ------------------------------------------------------------------ step
-    def step(self, u, force, dt: float, p=None, *, out=None, timings: dict | None = None,
-             rank_one: RankOne | None = None):
+    def step(self, u, force, dt: float, p=None, *, out=None, timings: dict | None = None):
         """Advance the velocity by one time step ``dt`` (scheme in the module docstring).
 
         Parameters
@@ -1246,10 +1167,6 @@ class FluidSolver:
             If given, seconds spent in each part are added to it under ``"rhs"``
             (assembly incl. convection), ``"helmholtz"``, ``"divergence"``, ``"poisson"``,
             ``"correction"``.
-        rank_one : RankOne, optional
-            A rank-one term to subtract from ``uⁿ⁺¹`` and ``pⁿ⁺¹``, its coefficient taken from
-            the step's velocity (:class:`RankOne`): with walls in the correction's pass (bit for
-            bit the step followed by :func:`subtract_scaled` of u and p), periodic after it.
 
         Returns
         -------
@@ -1282,37 +1199,12 @@ class FluidSolver:
         p_new = np.empty(self.shape)
         self._stab_dt = (dt * self.stabiliser[0], dt * self.stabiliser[1],
                          self.stabiliser_cut[0] / dt, self.stabiliser_cut[1] / dt)
-        if rank_one is not None:
-            rank_one.w = _as_faces(rank_one.w, "rank_one.w", self.face_shapes)
-            rank_one.pw = self._check_scalar(rank_one.pw, "rank_one.pw")
-            if not all(c.flags.c_contiguous for c in rank_one.w + (rank_one.pw,)):
-                raise ValueError("rank_one needs C-contiguous arrays")
         with self._numba_threads():
-            self._step(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer, rank_one)
-        if rank_one is not None and self.boundary != "wall":
-            rank_one.centers = faces_to_centers(out, box=rank_one.box)
-            rank_one.y = y = float(rank_one.coefficient(rank_one.centers))
-            subtract_scaled(out, rank_one.w, y)
-            subtract_scaled((p_new,), (rank_one.pw,), y)
+            self._step(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer)
         self.pressure = p_new
         return out, p_new
 
-    def _rank_one_correction(self, rank_one, alpha, out, p_new):
-        """The walled correction with the rank-one term (:class:`RankOne`): v on the box from
-        the corrected velocity (:func:`_corrected_centers`), y from it, then the correction and
-        the term in one pass (:func:`_correct_wall`)."""
-        ihx, ihy, ihz = self._ih
-        bx, by, bz = self._buf
-        box = rank_one.box if rank_one.box is not None else tuple(slice(0, n) for n in self.shape)
-        v = np.empty((3,) + tuple(b.stop - b.start for b in box))
-        _corrected_centers(bx, by, bz, self._pbuf, ihx, ihy, ihz, box[0].start, box[1].start, box[2].start, v)
-        y = float(rank_one.coefficient(v))
-        wx, wy, wz = rank_one.w
-        _correct_wall(bx, by, bz, self._pbuf, ihx, ihy, ihz, alpha, out[0], out[1], out[2], p_new,
-                      y, wx, wy, wz, rank_one.pw)
-        rank_one.y, rank_one.centers = y, v
-
-    def _step(self, u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer, rank_one=None):
+    def _step(self, u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer):
         if self.boundary == "wall":
             ihx, ihy, ihz = self._ih
             bx, by, bz = self._buf
@@ -1332,10 +1224,7 @@ class FluidSolver:
             timer.lap("divergence")
             self._poisson_inplace()
             timer.lap("poisson")
-            if rank_one is None:
-                _correct_wall(bx, by, bz, self._pbuf, ihx, ihy, ihz, alpha, out[0], out[1], out[2], p_new)
-            else:
-                self._rank_one_correction(rank_one, alpha, out, p_new)
+            _correct_wall(bx, by, bz, self._pbuf, ihx, ihy, ihz, alpha, out[0], out[1], out[2], p_new)
             timer.lap("correction")
         else:
             self._step_periodic(u, fcen, ffaces, p, alpha, re_conv, rot, out, p_new, timer)
