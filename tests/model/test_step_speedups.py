@@ -214,32 +214,70 @@ def test_scatter_buffer_zeroes_only_what_it_wrote(rng):
         np.testing.assert_array_equal(buf.array, ref)
 
 
-def test_force_buffers_give_the_steps_of_fresh_arrays(monkeypatch):
-    """The stepped force in reused buffers (the force and the force less the constraint's guess,
-    each zeroing only its last box) against fresh full-grid arrays each step (what the step did
-    before): 12 steps of 24³ from rest, φ, u, p and the multiplier identical bit for bit;
-    :attr:`Stepper.last_force` is the geometry's scattered force exactly after every step."""
+def _fluid_step_before(self, state, geo, force, dt):
+    """``Stepper._fluid_step`` before the force buffers (main at 0e62f17): the force less the
+    constraint's guess written into the force's own box around the fluid step, then restored."""
+    kappa = self.params.area_constraint
+    tbox = self._transport_box(geo)
+    g = geo.area_gradient()[(Ellipsis,) + geo.inner]
+    cells = (Ellipsis,) + geo.exact_slices
+    local = (Ellipsis,) + (geo.exact_in_transport if tbox is not None else geo.exact_slices)
+    guess = self._multiplier
+    if guess != 0.0:
+        saved = force[cells].copy()
+        force[cells] -= guess * g
+        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        force[cells] = saved
+    else:
+        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+    v = fluid.faces_to_centers(u, box=tbox)
+    w, pw, vw = self._constraint_response(geo, g, dt, tbox)
+    c = kappa * dt * self.grid.cell_volume / self.reference_area
+    g_u = c * stepping._dot(g, v[local])
+    a = c * stepping._dot(g, vw[local])
+    x = (g_u + guess * a) / (1.0 + a)
+    y = x - guess
+    self._speed = (u, fluid.subtract_scaled(u, w, y))
+    v -= y * vw
+    fluid.subtract_scaled((p,), (pw,), y)
+    self.fluid.pressure = p
+    self._multiplier = x
+    return u, p, v
+
+
+@pytest.mark.parametrize("box", [True, False])
+def test_force_buffers_give_the_steps_before(box, monkeypatch):
+    """The step with its force in reused buffers (the force, and the force less the
+    constraint's guess, each zeroing only its last box) against the step before
+    (:func:`_fluid_step_before` with a fresh scattered force each step): 14 steps of 24³ from
+    rest at the default response tolerance (reused and fresh responses), on the band box and
+    the full grid: φ, r0, u, p, the multiplier, the speeds and the response count identical bit
+    for bit; :attr:`Stepper.last_force` is the geometry's scattered force after every step."""
     grid = Grid(24)
     params = Params(time_stepping="stabilised", area_constraint=1e6, dt_gain=1000.0)
 
-    def run(fresh):
-        st = stepping.Stepper(grid, params, threads=1)
+    def run():
+        st = stepping.Stepper(grid, params, threads=1, box=box)
         s = st.initial_state(_prolate(24))
-        for _ in range(12):
+        speeds = []
+        for _ in range(14):
             s0 = s
-            s = st.step(s, st.stable_dt(s))
+            s = st.step(s, st.stable_dt(s, speed=st.last_speed))
+            speeds.append(st.last_speed)
             geo = st.geometry(s0)
             assert np.array_equal(st.last_force, geo.scatter(geo.box_force(st.reference_area)))
-        return st, s
+        return st, s, speeds
 
-    st, s = run(False)
+    st, s, speeds = run()
     with monkeypatch.context() as m:
         def fresh_put(self, slices, values):
             out = np.zeros((3,) + grid.shape)
             out[(Ellipsis,) + slices] = values
             return out
         m.setattr(stepping._ScatterBuffer, "put", fresh_put)
-        ref_st, ref = run(True)
-    assert st._multiplier != 0.0 and st._multiplier == ref_st._multiplier
+        m.setattr(stepping.Stepper, "_fluid_step", _fluid_step_before)
+        ref_st, ref, ref_speeds = run()
+    assert 1 < st.response_solves == ref_st.response_solves < 14
+    assert st._multiplier != 0.0 and st._multiplier == ref_st._multiplier and speeds == ref_speeds
     assert np.array_equal(s.phi, ref.phi) and np.array_equal(s.p, ref.p) and np.array_equal(s.r0, ref.r0)
     assert all(np.array_equal(a, b) for a, b in zip(s.u, ref.u))
