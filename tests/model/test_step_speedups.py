@@ -87,25 +87,26 @@ def test_one_solve_constraint_against_the_two_solve_formula(tol):
 
 
 def test_default_step_matches_the_reference(reference):
-    """The default step (response reused at tolerance 0.02, transport on the box) against the
-    reference after 20 steps. Measured: 11 of 20 responses solved; du/max|u| 1.8e-4 (the
-    first steps from rest change g fastest; 1.1e-5 at 32³ after 100 steps); φ at the membrane
-    (|φ| < 2Δx) 3.1e-5 Δx, within 6 cells 1.9e-4 Δx (the transport box's edges); the far field
+    """The default step (response reused at tolerance 0.1, transport on the box) against the
+    reference after 20 steps from rest, the transient in which g changes fastest. Measured: 4
+    of 20 responses solved (11 at the former default 0.02); du/max|u| 6.6e-4 (0.02: 1.8e-4;
+    0.05: 9.5e-5, which solves depends on the steps); φ at the membrane (|φ| < 2Δx) 1.2e-4 Δx
+    (0.02: 3.1e-5), within 6 cells 1.9e-4 Δx (the transport box's edges); the far field
     differs (not advected outside the box, up to 0.3 Δx) but keeps its sign everywhere; the
-    area constraint holds as tightly (largest drift 9.9048e-4 both); the total energy differs
-    by 1.3e-6 (relative). Tolerances: about 3x the measured."""
+    largest area drift 9.9062e-4 against 9.9048e-4; the total energy differs by 1.2e-5
+    (relative; 0.02: 1.3e-6). Tolerances: about 3x the measured."""
     st_ref, ref, a_ref = reference
     st, s, a = _run(24, 20)
     grid = Grid(24)
-    assert st.response_solves < 15
-    assert _max_rel(s.u, ref.u) < 6e-4
+    assert st.response_solves < 8
+    assert _max_rel(s.u, ref.u) < 2e-3
     d = np.abs(s.phi - ref.phi) / grid.dx
-    assert float(d[np.abs(ref.phi) < 2 * grid.dx].max()) < 1e-4
+    assert float(d[np.abs(ref.phi) < 2 * grid.dx].max()) < 4e-4
     assert float(d[np.abs(ref.phi) < 6 * grid.dx].max()) < 6e-4
     assert np.array_equal(s.phi < 0, ref.phi < 0)
-    assert np.abs(a).max() == pytest.approx(np.abs(a_ref).max(), rel=1e-4)
+    assert np.abs(a).max() == pytest.approx(np.abs(a_ref).max(), rel=5e-4)
     e, e_ref = (diagnostics.measure(t, x, 0.0)["total_energy"] for t, x in ((st, s), (st_ref, ref)))
-    assert e == pytest.approx(e_ref, rel=4e-6)
+    assert e == pytest.approx(e_ref, rel=4e-5)
 
 
 def test_transport_box_alone_changes_the_band_by_round_off_over_20_steps(reference):

@@ -141,7 +141,14 @@ class Params:
     fluid's response w to the area gradient g (one more fluid solve); it is reused from the step
     where it was solved while g and dt have changed since by at most this relative amount
     (``‖g − g_ref‖/‖g_ref‖`` and ``|dt/dt_ref − 1|``), and solved afresh otherwise; 0 solves it
-    every step (:meth:`vesiflow.model.stepping.Stepper._constraint_response`).
+    every step (:meth:`vesiflow.model.stepping.Stepper._constraint_response`). The multiplier
+    satisfies the implicit area equation exactly with whichever response is used, so a stale
+    response errs only by ``(x − x̃)(w − w̃)``, second order in the change of the multiplier
+    over a step and in this tolerance. Default 0.1 (0.02 until issue 19's session 12): on the
+    default sweep's cases at 64³ it changes e, τ and the area drift by a few 1e-7 (relative;
+    absolute for the drift), three orders below their 64³/128³ difference, and solves the
+    response 6 instead of 15 times in the prolate τ = 0.9 case to t = 0.05
+    (docs/validation.md, issue 19).
 
     Time accuracy (issue 18; :mod:`vesiflow.model.stepping`): ``stabiliser_symbol``
     ``"isotropic"`` (default: the term above at every wavenumber, which also slows the shape
@@ -225,7 +232,7 @@ class Params:
     net_force: str = "removed"
     area_gradient: str = "shape"
     # --- speed (issue 19): reuse of the implicit area constraint's fluid response ---
-    constraint_response_tol: float = 0.02
+    constraint_response_tol: float = 0.1
     # --- timeacc (issue 18): time accuracy of the stabilised scheme -----------------------
     stabiliser_symbol: str = "isotropic"
     stabiliser_margin: float = 0.25
