@@ -41,9 +41,12 @@ FORMAT_VERSION = 1
 #: checkpoint of an earlier version is still resumed (tests/runs/test_checkpoint.py)
 _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3,
                 "area_gradient": "shape",
-                # the solver before had a fresh response every step (0); the default reuse changes
-                # a run by ~1e-4 of max|u| (tests/model/test_step_speedups.py), so it resumes those
-                "constraint_response_tol": 0.02, "redistance_every": 0, "redistance_tolerance": None,
+                # the solver before had a fresh response every step (0), then reused it at 0.02
+                # (until issue 19's session 12); the default reuse changes a run by ~1e-4 of
+                # max|u| in its first steps from rest (tests/model/test_step_speedups.py) and the
+                # 64³ cases' e, τ and drift by <= 3.2e-7 against 0.02, so it resumes those (at
+                # the default 0.1 the key is left out, as it was at 0.02)
+                "constraint_response_tol": 0.1, "redistance_every": 0, "redistance_tolerance": None,
                 "redistance_spread": False,
                 # timeacc (issue 18)
                 "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None,
