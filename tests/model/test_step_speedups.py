@@ -87,25 +87,26 @@ def test_one_solve_constraint_against_the_two_solve_formula(tol):
 
 
 def test_default_step_matches_the_reference(reference):
-    """The default step (response reused at tolerance 0.02, transport on the box) against the
-    reference after 20 steps. Measured: 11 of 20 responses solved; du/max|u| 1.8e-4 (the
-    first steps from rest change g fastest; 1.1e-5 at 32³ after 100 steps); φ at the membrane
-    (|φ| < 2Δx) 3.1e-5 Δx, within 6 cells 1.9e-4 Δx (the transport box's edges); the far field
+    """The default step (response reused at tolerance 0.1, transport on the box) against the
+    reference after 20 steps from rest, the transient in which g changes fastest. Measured: 4
+    of 20 responses solved (11 at the former default 0.02); du/max|u| 6.6e-4 (0.02: 1.8e-4;
+    0.05: 9.5e-5, which solves depends on the steps); φ at the membrane (|φ| < 2Δx) 1.2e-4 Δx
+    (0.02: 3.1e-5), within 6 cells 1.9e-4 Δx (the transport box's edges); the far field
     differs (not advected outside the box, up to 0.3 Δx) but keeps its sign everywhere; the
-    area constraint holds as tightly (largest drift 9.9048e-4 both); the total energy differs
-    by 1.3e-6 (relative). Tolerances: about 3x the measured."""
+    largest area drift 9.9062e-4 against 9.9048e-4; the total energy differs by 1.2e-5
+    (relative; 0.02: 1.3e-6). Tolerances: about 3x the measured."""
     st_ref, ref, a_ref = reference
     st, s, a = _run(24, 20)
     grid = Grid(24)
-    assert st.response_solves < 15
-    assert _max_rel(s.u, ref.u) < 6e-4
+    assert st.response_solves < 8
+    assert _max_rel(s.u, ref.u) < 2e-3
     d = np.abs(s.phi - ref.phi) / grid.dx
-    assert float(d[np.abs(ref.phi) < 2 * grid.dx].max()) < 1e-4
+    assert float(d[np.abs(ref.phi) < 2 * grid.dx].max()) < 4e-4
     assert float(d[np.abs(ref.phi) < 6 * grid.dx].max()) < 6e-4
     assert np.array_equal(s.phi < 0, ref.phi < 0)
-    assert np.abs(a).max() == pytest.approx(np.abs(a_ref).max(), rel=1e-4)
+    assert np.abs(a).max() == pytest.approx(np.abs(a_ref).max(), rel=5e-4)
     e, e_ref = (diagnostics.measure(t, x, 0.0)["total_energy"] for t, x in ((st, s), (st_ref, ref)))
-    assert e == pytest.approx(e_ref, rel=4e-6)
+    assert e == pytest.approx(e_ref, rel=4e-5)
 
 
 def test_transport_box_alone_changes_the_band_by_round_off_over_20_steps(reference):
@@ -197,3 +198,87 @@ def test_dst1_rfft_steps_are_the_fftw_steps():
     assert _max_rel(sa.u, sb.u) <= 1e-11
     assert abs(a._multiplier - b._multiplier) <= 1e-10 * abs(b._multiplier)
     assert a.response_solves == b.response_solves and sa.t == pytest.approx(sb.t, rel=1e-12)
+
+
+def test_scatter_buffer_zeroes_only_what_it_wrote(rng):
+    """``_ScatterBuffer.put`` gives the scattered field of a fresh array (values on the slices,
+    0 elsewhere) whatever it held before: boxes that shrink, grow, move and span the grid."""
+    shape = (9, 10, 11)
+    buf = stepping._ScatterBuffer(shape)
+    for box in [(slice(2, 7), slice(1, 9), slice(3, 8)), (slice(3, 6), slice(2, 5), slice(4, 6)),
+                (slice(0, 9), slice(0, 10), slice(0, 11)), (slice(5, 9), slice(0, 3), slice(7, 11)),
+                (slice(None),) * 3, (slice(5, 9), slice(0, 3), slice(7, 11))]:
+        values = rng.standard_normal((3,) + np.zeros(shape)[box].shape)
+        ref = np.zeros((3,) + shape)
+        ref[(Ellipsis,) + box] = values
+        assert buf.put(box, values) is buf.array
+        np.testing.assert_array_equal(buf.array, ref)
+
+
+def _fluid_step_before(self, state, geo, force, dt):
+    """``Stepper._fluid_step`` before the force buffers (main at 0e62f17): the force less the
+    constraint's guess written into the force's own box around the fluid step, then restored."""
+    kappa = self.params.area_constraint
+    tbox = self._transport_box(geo)
+    g = geo.area_gradient()[(Ellipsis,) + geo.inner]
+    cells = (Ellipsis,) + geo.exact_slices
+    local = (Ellipsis,) + (geo.exact_in_transport if tbox is not None else geo.exact_slices)
+    guess = self._multiplier
+    if guess != 0.0:
+        saved = force[cells].copy()
+        force[cells] -= guess * g
+        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+        force[cells] = saved
+    else:
+        u, p = self.fluid.step(state.u, force, dt, p=state.p)
+    v = fluid.faces_to_centers(u, box=tbox)
+    w, pw, vw = self._constraint_response(geo, g, dt, tbox)
+    c = kappa * dt * self.grid.cell_volume / self.reference_area
+    g_u = c * stepping._dot(g, v[local])
+    a = c * stepping._dot(g, vw[local])
+    x = (g_u + guess * a) / (1.0 + a)
+    y = x - guess
+    self._speed = (u, fluid.subtract_scaled(u, w, y))
+    v -= y * vw
+    fluid.subtract_scaled((p,), (pw,), y)
+    self.fluid.pressure = p
+    self._multiplier = x
+    return u, p, v
+
+
+@pytest.mark.parametrize("box", [True, False])
+def test_force_buffers_give_the_steps_before(box, monkeypatch):
+    """The step with its force in reused buffers (the force, and the force less the
+    constraint's guess, each zeroing only its last box) against the step before
+    (:func:`_fluid_step_before` with a fresh scattered force each step): 14 steps of 24³ from
+    rest at the default response tolerance (reused and fresh responses), on the band box and
+    the full grid: φ, r0, u, p, the multiplier, the speeds and the response count identical bit
+    for bit; :attr:`Stepper.last_force` is the geometry's scattered force after every step."""
+    grid = Grid(24)
+    params = Params(time_stepping="stabilised", area_constraint=1e6, dt_gain=1000.0)
+
+    def run():
+        st = stepping.Stepper(grid, params, threads=1, box=box)
+        s = st.initial_state(_prolate(24))
+        speeds = []
+        for _ in range(14):
+            s0 = s
+            s = st.step(s, st.stable_dt(s, speed=st.last_speed))
+            speeds.append(st.last_speed)
+            geo = st.geometry(s0)
+            assert np.array_equal(st.last_force, geo.scatter(geo.box_force(st.reference_area)))
+        return st, s, speeds
+
+    st, s, speeds = run()
+    with monkeypatch.context() as m:
+        def fresh_put(self, slices, values):
+            out = np.zeros((3,) + grid.shape)
+            out[(Ellipsis,) + slices] = values
+            return out
+        m.setattr(stepping._ScatterBuffer, "put", fresh_put)
+        m.setattr(stepping.Stepper, "_fluid_step", _fluid_step_before)
+        ref_st, ref, ref_speeds = run()
+    assert 1 < st.response_solves == ref_st.response_solves < 14
+    assert st._multiplier != 0.0 and st._multiplier == ref_st._multiplier and speeds == ref_speeds
+    assert np.array_equal(s.phi, ref.phi) and np.array_equal(s.p, ref.p) and np.array_equal(s.r0, ref.r0)
+    assert all(np.array_equal(a, b) for a, b in zip(s.u, ref.u))
