@@ -3,7 +3,7 @@ default sweep's model at the sweep's step (config/config.yaml: the paper's Re, W
 area constraint κ = 1e6, stabilised steps at ``dt_gain`` 1000), and a stepper that knows the
 case's reference area S0, and the checkpoint arguments of the benches that step on from a long
 run's checkpoint. Used by ``long_runs.py``, ``pole_stretch.py``, ``redistance_kick.py``,
-``redistance_response.py`` and ``redistance_schedule.py``."""
+``redistance_response.py``, ``redistance_schedule.py`` and ``step_trace.py``."""
 from vesiflow.grid import Grid
 from vesiflow.model import shapes, stepping
 from vesiflow.model.params import Params
