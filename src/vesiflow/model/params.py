@@ -140,19 +140,14 @@ class Params:
 
     ``constraint_area``: the area S that the constraint holds at its initial value S0.
     ``"regularised"`` (default): ∫ δ_ε dx with the forces' second-order |∇φ|, the area whose
-    gradient the constraint force follows. It carries a smoothing bias of order (Δx κ)² where a
-    curvature radius spans few cells, and where that bias changes in a run (an under-resolved
-    rim or neck rounding off) the membrane's measured area changes by as much: the paper's
-    ellipsoid at 64³ loses 0.5 % in its first 50 steps and keeps it lost, the default sweep's
-    dumbbells 0.1–0.2 %. ``"corrected"``: the measured area
-    :func:`vesiflow.numerics.integrals.area` (fourth-order |∇φ|, less m₂ε²∫G ds; the
-    diagnostics' ``area``), as the regularised area less its bias, re-measured every 25 steps
-    and ramped in (:meth:`vesiflow.model.stepping.Stepper.held_area`): it keeps the measured
-    area (ellipsoid −0.06 %), but while the bias drifts the total energy is not conserved by
-    the force's own energies, and the default sweep's dumbbells, whose area it restores over
-    the whole run, end with their energy creeping up (+4–8e-4 per record against ≤ 1e-4), so
-    the sweep does not use it; it is the choice for long runs from under-resolved shapes
-    (docs/validation.md, "The constraint's area").
+    gradient the constraint force follows. Its smoothing bias, of order (Δx κ)² where a
+    curvature radius spans few cells, changes where an under-resolved rim or neck rounds off,
+    and the measured area changes with it. ``"corrected"``: the measured area
+    :func:`vesiflow.numerics.integrals.area` (the diagnostics' ``area``), held as the
+    regularised area less its bias, re-measured every 25 steps and ramped in
+    (:meth:`vesiflow.model.stepping.Stepper.held_area`). It keeps the measured area, but while
+    the bias drifts the force's own energies are not conserved, so the default sweep does not
+    use it (docs/validation.md, "The constraint's area").
 
     ``constraint_response_tol``: the implicit area constraint of the stabilised step needs the
     fluid's response w to the area gradient g (one more fluid solve); it is reused from the step
