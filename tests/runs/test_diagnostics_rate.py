@@ -74,15 +74,15 @@ def test_euler_characteristic_on_the_box_equals_the_full_grid():
 
 
 def test_area_and_volume_with_the_geometry_curvatures_equal_their_own():
-    """diagnostics.area_and_volume hands the band geometry's H and G to the integrals instead
-    of recomputing them: the same S and V (measured: bit for bit; bound 1e-13 relative)."""
+    """BandGeometry.measured_area_volume (the diagnostics' S and V) hands the band geometry's H
+    and G to the integrals instead of recomputing them: the same S and V (measured: bit for bit; bound 1e-13 relative)."""
     from vesiflow.numerics import integrals
 
     grid = Grid(32)
     phi = shapes.oblate(grid, 0.8, R0=0.2)  # tau 0.7 is refused at 32^3 (rim radius 0.88 cells)
     st = Stepper(grid, Params(), threads=1)
     bg = st.geometry(st.initial_state(phi))
-    s, v = diagnostics.area_and_volume(bg, st.params)
+    s, v = bg.measured_area_volume()
     s0, v0 = integrals.area_and_volume(bg.geometry.phi, bg.box_grid, eps=1.5 * grid.dx)
     v0 += (np.count_nonzero(phi < 0) - np.count_nonzero(bg.geometry.phi < 0)) * grid.cell_volume
     assert abs(s / s0 - 1) < 1e-13 and abs(v / v0 - 1) < 1e-13

@@ -423,7 +423,7 @@ class BandGeometry:
         self.exact_in_transport = tuple(slice(e.start - t.start, e.stop - t.start)
                                         for e, t in zip(exact, self.transport_slices))
         self._area_gradient = None
-        self._area = None
+        self._measured = None
 
     @property
     def exact_slices(self) -> tuple:
@@ -444,16 +444,27 @@ class BandGeometry:
         constraint force follows (:meth:`Stepper.held_area` corrects it)."""
         return self.integrate(self.geometry.delta_field)
 
-    def measured_area(self) -> float:
-        """:func:`vesiflow.numerics.integrals.area` of φ (∫ δ_ε dx with the fourth-order |∇φ|,
-        less m₂ε²∫G ds: the diagnostics' ``area``), on the box: equal to the full-grid integral
-        (δ_ε vanishes outside the band, which lies beyond the stencils' reach from the box's
-        edges). Computed once per geometry (~3 ms at 64³)."""
-        if self._area is None:
+    def measured_area_volume(self) -> tuple[float, float]:
+        """The bias-corrected ``(S, V)`` of :func:`vesiflow.numerics.integrals.area_and_volume`
+        (∫ δ_ε dx with the fourth-order |∇φ|, less m₂ε²∫G ds; the diagnostics' ``area`` and
+        ``volume``), evaluated on the box with this geometry's H and G: outside the box 1 − H_ε
+        is exactly 1 (φ < 0) or 0, so V adds the count of the inside cells there. Equal to the
+        full-grid evaluation up to round-off (the stencils reach 2 cells, the box margin is 4).
+        Computed once per geometry (~3 ms at 64³): the diagnostics and the constraint's
+        :meth:`measured_area` share it."""
+        if self._measured is None:
             geo = self.geometry
-            self._area = integrals.area(geo.phi, self.box_grid, geo.eps, self.params.delta_form,
-                                        curvatures=(geo.H, geo.G), near=geo.near)
-        return self._area
+            s, v = integrals.area_and_volume(geo.phi, self.box_grid, eps=geo.eps, form=self.params.delta_form,
+                                             curvatures=(geo.H, geo.G))
+            if self.box_grid is not self.grid:
+                outside = int(np.count_nonzero(self.phi < 0)) - int(np.count_nonzero(geo.phi < 0))
+                v += outside * self.grid.cell_volume
+            self._measured = (s, v)
+        return self._measured
+
+    def measured_area(self) -> float:
+        """S of :meth:`measured_area_volume`: the area that ``constraint_area: corrected`` holds."""
+        return self.measured_area_volume()[0]
 
     def membrane_forces(self) -> tuple[np.ndarray, np.ndarray | float]:
         """``(F_c/Wc, F_e/We)`` on the box, each ``(3, *box_shape)`` (F_e is 0 when λ = 0)."""
@@ -630,9 +641,8 @@ class Stepper:
         if self.params.elastic_form == "variational":
             r0 = forces.MembraneGeometry(phi, self.grid).norm.copy()
         if self.reference_area is None:
-            self.reference_area = (integrals.area(phi, self.grid, corrected=False)
-                                   if self.params.constraint_area == "regularised" else
-                                   BandGeometry(phi, self.grid, self.params, box=self.box).measured_area())
+            self.reference_area = integrals.area(phi, self.grid,
+                                                 corrected=self.params.constraint_area == "corrected")
         return State(phi=phi, u=self.fluid.zeros_velocity(), p=np.zeros(self.grid.shape), r0=r0)
 
     def _corrects_area(self) -> bool:

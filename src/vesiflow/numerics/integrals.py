@@ -59,15 +59,13 @@ def _grad_norm4(phi: np.ndarray, grid: Grid) -> np.ndarray:
 
 
 def _area_volume(phi: np.ndarray, grid: Grid, eps, form: str, corrected: bool, want_volume: bool,
-                 curvatures=None, near=None):
+                 curvatures=None):
     """(S, V) from one evaluation of δ_ε, H_ε and, when ``corrected``, the curvatures (``(H, G)``
-    of :func:`vesiflow.numerics.levelset.curvatures` when given); ``near``: the
-    :func:`~vesiflow.numerics.regularization.near_interface` mask of φ when given."""
+    of :func:`vesiflow.numerics.levelset.curvatures` when given)."""
     phi = levelset._check_scalar(phi, grid)
     eps = regularization.epsilon(grid, eps)
     norm = _grad_norm4(phi, grid) if corrected else None
-    if near is None:
-        near = regularization.near_interface(phi, regularization.interface_reach(grid, eps))
+    near = regularization.near_interface(phi, regularization.interface_reach(grid, eps))
     d = regularization.delta(phi, grid, eps, form, grad_norm=norm, near=near)
     s_sum = d.sum()
     v_sum = ((1.0 - regularization.heaviside(phi, grid, eps, form, grad_norm=norm, near=near)).sum()
@@ -80,10 +78,9 @@ def _area_volume(phi: np.ndarray, grid: Grid, eps, form: str, corrected: bool, w
 
 
 def area(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "renormalised",
-         corrected: bool = True, *, curvatures=None, near=None) -> float:
-    """Membrane area S = ∫ δ_ε dx (eq 21 with f = 1), less m₂ε²∫G ds when ``corrected``.
-    ``curvatures`` (``(H, G)`` of φ) and ``near`` (its near-interface mask): reused when given."""
-    return _area_volume(phi, grid, eps, form, corrected, want_volume=False, curvatures=curvatures, near=near)[0]
+         corrected: bool = True) -> float:
+    """Membrane area S = ∫ δ_ε dx (eq 21 with f = 1), less m₂ε²∫G ds when ``corrected``."""
+    return _area_volume(phi, grid, eps, form, corrected, want_volume=False)[0]
 
 
 def volume(phi: np.ndarray, grid: Grid, eps: float | None = None, form: str = "renormalised",

@@ -34,21 +34,6 @@ THICKNESS_WATCH = 4.0
 DRIFT_REFERENCE = ("area", "volume", "area_mesh", "volume_mesh")
 
 
-def area_and_volume(bg, params) -> tuple[float, float]:
-    """Bias-corrected S and V (:func:`vesiflow.numerics.integrals.area_and_volume`) evaluated on the band
-    box of the :class:`~vesiflow.model.stepping.BandGeometry` ``bg``: outside the box 1 − H_ε is
-    exactly 1 (φ < 0) or 0, so V adds the count of the inside cells there. Equal to the
-    full-grid evaluation up to round-off (the stencils reach 2 cells, the box margin is 4)."""
-    grid = bg.grid
-    eps = params.eps_cells * grid.dx
-    geo = bg.geometry   # its H, G are levelset.curvatures of φ (tests/runs/test_diagnostics_rate.py)
-    s, v = integrals.area_and_volume(geo.phi, bg.box_grid, eps=eps, form=params.delta_form, curvatures=(geo.H, geo.G))
-    if bg.box_grid is not grid:
-        outside = int(np.count_nonzero(bg.phi < 0)) - int(np.count_nonzero(bg.geometry.phi < 0))
-        v += outside * grid.cell_volume
-    return s, v
-
-
 def measure(stepper, state, dt: float, reference: dict | None = None, thickness: bool = True) -> dict:
     """One diagnostics row for ``state`` (see :data:`VARIABLES`); ``reference`` holds the t = 0
     values of :data:`DRIFT_REFERENCE` for the drifts (taken from this row where missing).
@@ -63,7 +48,7 @@ def measure(stepper, state, dt: float, reference: dict | None = None, thickness:
     bg = stepper.geometry(state)
     geo = bg.geometry
     en = bg.energies()
-    s, v = area_and_volume(bg, params)
+    s, v = bg.measured_area_volume()
     s_mesh, v_mesh = mesh.area_volume(geo.phi, bg.box_grid)
     ref = {"area": s, "volume": v, "area_mesh": s_mesh, "volume_mesh": v_mesh}
     ref.update(reference or {})
