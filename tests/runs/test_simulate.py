@@ -131,6 +131,18 @@ def test_t_end_is_hit_exactly():
     assert int(ds.step[-1]) == 4
 
 
+def test_no_sliver_step_before_t_end():
+    # 3.01 stable steps: the old loop took 3 full steps and one of 0.01 dt; the last two now share
+    # the remaining 1.01 dt equally (simulate._last_steps).
+    grid = Grid(16)
+    bound = stepping.Stepper(grid, Params()).dt_bound()
+    ds = simulate(_prolate(16), grid, {"t_end": 3.01 * bound, "diagnostics_every": 1})
+    dts = ds["dt"].values[1:] / bound
+    assert float(ds.time[-1]) == pytest.approx(3.01 * bound, rel=1e-12)
+    assert int(ds.step[-1]) == 4
+    np.testing.assert_allclose(dts, [1.0, 1.0, 0.505, 0.505], rtol=1e-9)
+
+
 def test_fixed_dt_above_the_limit_is_refused_with_the_limit():
     grid = Grid(16)
     bound = stepping.Stepper(grid, Params()).dt_bound()

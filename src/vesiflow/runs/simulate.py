@@ -426,6 +426,20 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
     return ds
 
 
+def _last_steps(dt: float, remaining: float) -> float:
+    """The automatic step near ``t_end``: where ``dt`` would leave a sliver (``remaining < 2 dt``),
+    the last two steps share the remaining time equally, so that no step is shorter than half of
+    the stable one. A sliver matters in the stabilised scheme, whose velocity depends on the step
+    (the stabiliser damps by ``1 + dt·σ(k)``; the selective symbol's cut moves with dt): a last
+    step of 1e-3 dt reports the nearly undamped explicit response of the final shape (max |u|
+    0.51 against 0.19 one step before, 64³ dumbbell τ = 0.55, docs/validation.md, "Session 13")."""
+    if remaining <= dt:
+        return remaining
+    if remaining < 2.0 * dt:
+        return 0.5 * remaining
+    return dt
+
+
 def _loop(stepper, state, params, watchers, diag, flag, saver):
     """Step until a stopping rule fires; returns ``(state, reason)``."""
     reason = "t_end"
@@ -443,7 +457,8 @@ def _loop(stepper, state, params, watchers, diag, flag, saver):
         if params.max_steps is not None and state.step >= params.max_steps:
             reason = "max_steps"
             break
-        dt = params.dt if params.dt is not None else stepper.stable_dt(state, speed=speed)
+        dt = params.dt if params.dt is not None else _last_steps(stepper.stable_dt(state, speed=speed),
+                                                                  params.t_end - state.t)
         dt = min(dt, params.t_end - state.t)
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise"):
