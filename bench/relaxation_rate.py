@@ -62,9 +62,10 @@ def quadrupole(phi, grid, params):
     return float(np.sum(w * (3 * dz * dz - (dx * dx + dy * dy + dz * dz))))
 
 
-def relax(grid, params, t_end, threads=None):
-    """Run the near-sphere to ``t_end``; returns the time and Q samples, the dts, the wall time."""
-    phi0 = shapes.ellipsoid(grid, R / math.sqrt(STRETCH), R / math.sqrt(STRETCH), STRETCH * R)
+def relax(grid, params, t_end, threads=None, radius=R):
+    """Run the near-sphere of ``radius`` to ``t_end``; returns the time and Q samples, the dts,
+    the wall time."""
+    phi0 = shapes.ellipsoid(grid, radius / math.sqrt(STRETCH), radius / math.sqrt(STRETCH), STRETCH * radius)
     st = stepping.Stepper(grid, params, threads=threads)
     state = st.initial_state(phi0)
     ts, qs, dts = [0.0], [quadrupole(state.phi, grid, params)], []
@@ -108,12 +109,12 @@ def curve_error(t, q, te, qe):
     return float(np.max(np.abs(q - np.interp(t, te, qe))) / abs(qe[0]))
 
 
-def shape_slowdown(params, dt):
+def shape_slowdown(params, dt, radius=R):
     """``1 + dt (s5 k (k³ − k_b³)₊ + s3 k (k − k_s)₊) / k`` … the symbol's factor on the viscous
     resistance k² at k = 1/R: ``1 + dt s5 (k³ − k_b³)₊ + dt s3 (k − k_s)₊``."""
     s5, s3 = stepping.stabiliser_coefficients(params)
     cb, cs = stepping.stabiliser_cut(params)
-    k = 1.0 / R
+    k = 1.0 / radius
     return 1.0 + dt * (s5 * max(k ** 3 - cb / dt, 0.0) + s3 * max(k - cs / dt, 0.0))
 
 
@@ -139,10 +140,13 @@ def main(argv=None):
     ap.add_argument("--symbols", default="isotropic,selective")
     ap.add_argument("--accuracy", default="none")
     ap.add_argument("--margin", type=float, default=Params().stabiliser_margin)
-    ap.add_argument("--t-end", type=float, default=4e-3)
-    ap.add_argument("--t-skip", type=float, default=2e-4)
-    ap.add_argument("--t-fit-end", type=float, default=1.2e-3,
-                    help="end of the fit window (the explicit Q overshoots zero at t ~ 1.6e-3 and turns at 3e-3)")
+    ap.add_argument("--radius", type=float, default=R,
+                    help="R of the near-sphere (0.2, the issue's); the time defaults scale with (R/0.2)^3, as the rate")
+    ap.add_argument("--t-end", type=float, default=None, help="default 4e-3 (R/0.2)^3")
+    ap.add_argument("--t-skip", type=float, default=None, help="default 2e-4 (R/0.2)^3")
+    ap.add_argument("--t-fit-end", type=float, default=None,
+                    help="end of the fit window, default 1.2e-3 (R/0.2)^3 (the explicit Q of R = 0.2 overshoots "
+                         "zero at t ~ 1.6e-3 and turns at 3e-3)")
     ap.add_argument("--si-bending", type=float, default=Params().semi_implicit_bending,
                     help="semi_implicit_bending of the semi* symbols (the filter's model-rate factor)")
     ap.add_argument("--si-stretching", type=float, default=Params().semi_implicit_stretching,
@@ -154,13 +158,20 @@ def main(argv=None):
                     help="explicit (the paper's scheme) or lowpass:TAU (explicit with the order-16 grid-scale "
                          "filter of phi, filter_time TAU: the explicit run without its under-resolved content)")
     ap.add_argument("--redistance", type=int, default=0,
-                    help="redistance_every of the stabilised runs (0: never, as in production)")
+                    help="redistance_every of the stabilised runs (0: never)")
+    ap.add_argument("--spread", action="store_true",
+                    help="redistance_spread of the stabilised runs (with --redistance)")
     ap.add_argument("--cache", default=None, help="JSON file for the explicit reference (default: none)")
     ap.add_argument("--dump", default=None, help="npz file for every run's (t, Q) series")
     a = ap.parse_args(argv)
+    scale = (a.radius / R) ** 3
+    a.t_end = 4e-3 * scale if a.t_end is None else a.t_end
+    a.t_skip = 2e-4 * scale if a.t_skip is None else a.t_skip
+    a.t_fit_end = 1.2e-3 * scale if a.t_fit_end is None else a.t_fit_end
     grid = Grid(a.n)
     base = dict(Re=a.re, We=1e-4, Wc=0.3, area_constraint=0.0, checkpoint_every_seconds=None)
-    key = f"n{a.n}-re{a.re:g}-t{a.t_end:g}" + ("" if a.explicit_safety == 0.5 else f"-s{a.explicit_safety:g}")
+    key = (f"n{a.n}-re{a.re:g}-t{a.t_end:g}" + ("" if a.explicit_safety == 0.5 else f"-s{a.explicit_safety:g}")
+           + ("" if a.radius == R else f"-R{a.radius:g}"))
     ref_params = dict(dt_safety=a.explicit_safety, **base)
     kind, _, value = a.reference.partition(":")
     if kind == "lowpass":
@@ -178,19 +189,19 @@ def main(argv=None):
         t, q = np.array(ref["t"]), np.array(ref["q"])
         dt_e, wall_e = ref["dt"], ref["wall"]
     else:
-        t, q, dts, wall_e = relax(grid, Params(**ref_params), a.t_end, a.threads)
+        t, q, dts, wall_e = relax(grid, Params(**ref_params), a.t_end, a.threads, a.radius)
         dt_e = float(np.median(dts))
         if a.cache:
             cache[key] = {"t": t.tolist(), "q": q.tolist(), "dt": dt_e, "wall": wall_e}
             Path(a.cache).write_text(json.dumps(cache))
-    r_e, res_e = fit_rate(t, q, a.t_skip, a.t_fit_end, 1e3)
+    r_e, res_e = fit_rate(t, q, a.t_skip, a.t_fit_end, 1e3 / scale)
     level = q[0] / math.e
     tc_e = crossing_time(t, q, level)
     early = q[0] / math.sqrt(math.e)
     te_e = crossing_time(t, q, early)
     series = {"explicit_t": t, "explicit_q": q}
-    print(f"N = {a.n}, Re = {a.re:g}, t_end = {a.t_end:g}, fit on {a.t_skip:g} <= t <= {a.t_fit_end:g}, "
-          f"margin {a.margin}, reference {a.reference}, stabilised redistance_every {a.redistance}; t_1/e (t_.6): Q falls to Q(0)/e (Q(0)/sqrt(e)); "
+    print(f"N = {a.n}, R = {a.radius:g}, Re = {a.re:g}, t_end = {a.t_end:g}, fit on {a.t_skip:g} <= t <= {a.t_fit_end:g}, "
+          f"margin {a.margin}, reference {a.reference}, stabilised redistance_every {a.redistance}{' spread' if a.spread else ''}; t_1/e (t_.6): Q falls to Q(0)/e (Q(0)/sqrt(e)); "
           f"curve_err: max |Q - Q_reference| / Q_reference(0)")
     head = (f"{'scheme':<11}{'symbol':<11}{'accuracy':>9}{'gain':>7}{'dt':>10}{'dt/dt_expl':>11}{'steps':>7}"
             f"{'rate':>9}{'rate/expl':>10}{'fit_rms':>9}{'t1e/t1e':>9}{'t.6/t.6':>9}{'curve_err':>10}{'slowdown':>9}{'wall_s':>8}")
@@ -201,9 +212,10 @@ def main(argv=None):
         for acc in a.accuracy.split(","):
             for g in (float(x) for x in a.gains.split(",")):
                 p = Params(time_stepping="stabilised", dt_gain=g, time_accuracy=None if acc == "none" else float(acc),
-                           stabiliser_margin=a.margin, redistance_every=a.redistance, **variant(sym, a), **base)
+                           stabiliser_margin=a.margin, redistance_every=a.redistance,
+                           redistance_spread=a.spread, **variant(sym, a), **base)
                 try:
-                    ts, qs, dts, wall = relax(grid, p, a.t_end, a.threads)
+                    ts, qs, dts, wall = relax(grid, p, a.t_end, a.threads, a.radius)
                 except FloatingPointError as err:
                     print(f"{'stabilised':<11}{sym:<11}{acc:>9}{g:>7g}  blew up ({err})", flush=True)
                     continue
@@ -216,7 +228,7 @@ def main(argv=None):
                 t6 = te_e / crossing_time(ts, qs, early)
                 err = curve_error(ts, qs, t, q)
                 print(f"{'stabilised':<11}{sym:<11}{acc:>9}{g:>7g}{dt:>10.3e}{dt / dt_e:>11.1f}{len(ts) - 1:>7d}"
-                      f"{r:>9.1f}{r / r_e:>10.4f}{res:>9.1e}{tc:>9.4f}{t6:>9.4f}{err:>10.4f}{shape_slowdown(p, dt):>9.3f}"
+                      f"{r:>9.1f}{r / r_e:>10.4f}{res:>9.1e}{tc:>9.4f}{t6:>9.4f}{err:>10.4f}{shape_slowdown(p, dt, a.radius):>9.3f}"
                       f"{wall:>8.1f}", flush=True)
 
 

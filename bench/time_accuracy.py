@@ -5,9 +5,9 @@ For each ``--cases`` (``family:tau``, default sweep families, R0 = 0.2, ``--n`` 
 default sweep's model (config/config.yaml: Re = 0.01, We = 1e-4, Wc = 0.3, κ = 1e6,
 ``diagnostics_every`` 5) the case runs through ``vesiflow.runs.simulate`` (the production loop)
 to ``--t-end``: once with the explicit scheme (unless ``--no-explicit``) and once per
-``--variants`` (``symbol:gain[:accuracy[:margin[:redistance]]]``, e.g. ``isotropic:100``,
+``--variants`` (``symbol:gain[:accuracy[:margin[:redistance[:spread]]]]``, e.g. ``isotropic:100``,
 ``selective:100:0.1``, ``selective:100:none:0.25``, ``selective:1000:0.05::50`` (redistance_every 50
-for that variant, overriding ``--redistance``); symbols ``isotropic``, ``selective`` and ``semi/B/S`` (the
+for that variant, overriding ``--redistance``; a sixth field ``spread``: redistance_spread); symbols ``isotropic``, ``selective`` and ``semi/B/S`` (the
 semi-implicit bending force): :func:`symbol_params`).
 Printed per variant: steps, median dt and its ratio to the explicit run's, the largest relative
 difference of the total energy and of the reduced bending energy e from the explicit run's at
@@ -117,6 +117,8 @@ def main(argv=None):
                 kw["stabiliser_margin"] = float(parts[3])
             if len(parts) > 4 and parts[4] != "":
                 kw["redistance_every"] = int(parts[4])
+            if len(parts) > 5 and parts[5] == "spread":
+                kw["redistance_spread"] = True
             try:
                 ds, wall = run(phi0, grid, a.threads, t_end=a.t_end, **kw)
             except SimulationError as err:

@@ -15,8 +15,17 @@
 #     and 0.55 end +1.1..+1.2 % above their branch, +0.75..+1.0 % of it already in the unrelaxed
 #     shape (the delta's smoothing at the saddle-shaped neck); they need a mouth of >= 7 cells,
 #     i.e. >= 76^3 at R0 = 0.48 (not run; docs/validation.md, "The thin stomatocytes").
+# Time stepping (issue 18): the stabiliser damps only the wavenumbers the explicit step of that dt
+# cannot carry (stabiliser_symbol: selective), the step keeps dt * (shape-scale rate) <= 0.05
+# (time_accuracy; 116-160x the explicit step for R0 <= 0.2, 858x-1000x for the larger shapes), and
+# phi is redistanced every 25 steps, each correction spread over the next 25 (without it the energy
+# creeps up over the ~300-1500 steps these runs take). Transients then follow the explicit scheme's
+# (a 64^3 near-sphere relaxes at 0.970 of its rate) and every run file's time_axis says "physical".
+# Measured against the former default (isotropic symbol, dt_gain 1000 alone, never redistanced):
+# docs/validation.md, "Time accuracy", session 13. config/equilibrium.yaml keeps that former
+# stepping (equilibria only, about a fifth of the steps).
 # Each run stops when stationary (window 0.01: max|u| < 0.1, e and tau changing by < 0.1 per unit
-# time, relative for e) or at the cap t = 0.05 (measured at 64^3, gain 1000: 35-70 s per case).
+# time, relative for e) or at the cap t = 0.05.
 # The revolved families can start off axisymmetry (shape.perturbation, e.g. discocyte: {amplitude:
 # 0.03, mode: 2, seed: 0}); not the default: the m = 2 mode decays with e-folding times 0.3-0.6,
 # 6-12 times the cap.
@@ -40,9 +49,13 @@ model:
   Wc: 0.3
   area_constraint: 1.0e+6
   time_stepping: stabilised
+  stabiliser_symbol: selective
+  redistance_every: 25
+  redistance_spread: true
 run:
   t_end: 0.05
   dt_gain: 1000
+  time_accuracy: 0.05
   diagnostics_every: 5
   output_interval: 0.0125
   stationary_window: 0.01

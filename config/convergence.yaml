@@ -30,7 +30,11 @@ model:
   Wc: 0.3
   area_constraint: 1.0e+6
   time_stepping: stabilised
+  stabiliser_symbol: isotropic   # the former default stepping (equilibria only; the default config's
+  redistance_every: 0            # time-accurate stepping would be inherited otherwise)
+  redistance_spread: false
 run:
+  time_accuracy: null
   t_end: 0.1
   dt_gain: 1000
   diagnostics_every: 5

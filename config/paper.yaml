@@ -24,7 +24,11 @@ model:
   Wc: 0.3
   time_stepping: stabilised
   area_constraint: 0.0   # the paper's model: local stretching only (the default config's kappa = 1e6 would be inherited)
+  stabiliser_symbol: isotropic   # the paper's scheme: never redistanced, the step of dt_gain alone (the
+  redistance_every: 0            # default config's time-accurate stepping would be inherited otherwise)
+  redistance_spread: false
 run:
+  time_accuracy: null
   t_end: 4.5
   dt_gain: 1000        # dt = 2.9e-4 at 64^3 (1000x the explicit bending limit), 15.7k steps
   diagnostics_every: 50

@@ -27,7 +27,11 @@ model:              # vesiflow.model.params.Params; omitted keys take the paper'
   Wc: 0.3
   area_constraint: 1.0e+6   # global area constraint: We = 1e-4 alone lets the area fall by 4-27 % by t = 0.005
   time_stepping: stabilised # implicit stabiliser: dt = 100x the explicit bending limit (README, "Time stepping")
+  stabiliser_symbol: isotropic   # the former default stepping (equilibria only; the default config's
+  redistance_every: 0            # time-accurate stepping would be inherited otherwise)
+  redistance_spread: false
 run:
+  time_accuracy: null
   t_end: 0.05             # the time cap
   stationary_window: 0.01 # stop when stationary over this window: max|u| < 0.1 and e, tau change by
   stationary_velocity: 0.1  # < 0.1 per unit time (relative for e); measured at 32^3 without it: max|u|

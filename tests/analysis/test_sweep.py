@@ -93,9 +93,9 @@ def test_sweep_with_reference_branches(summaries, table):
 
     sweep = sweep_dataset(summaries, reference=table)
     row = sweep.sel(case="prolate-tau0.900-n16")
-    # compared at the final marching-cubes tau, on the branch of the final shape's own class
+    # compared at the final shape's refined marching-cubes tau, on the branch of the final shape's own class
     tau = float(row.tau_compared)
-    assert tau == float(row.tau_mesh_final)
+    assert tau == float(row.tau_refined_final) > float(row.tau_mesh_final)   # the plain chords' bias is low
     assert 0.85 <= tau <= 1.0  # inside the table
     assert str(row.shape_class.values) == "prolate"
     assert float(row.energy_reference) == pytest.approx(float(branch_energy("prolate", tau, table=table)), rel=1e-12)

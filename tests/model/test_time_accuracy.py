@@ -228,3 +228,29 @@ def test_shape_mobility_model():
         if prev:
             assert np.all(np.array(m_i) > prev["iso"]) and np.all(np.array(m_s) > prev["sel"])
         prev = {"iso": np.array(m_i), "sel": np.array(m_s)}
+
+
+def test_time_axis_of_the_selective_symbol_follows_the_measured_cut():
+    """At 64³ the sheet model (shape_mobility) gives 0.83 for the selective symbol at the step of
+    time_accuracy 0.05 on R = 0.2, where the measured near-sphere rate is 0.970 of the explicit
+    one (docs/validation.md): time_axis follows the cut k_b·R (3.74 there, whatever R under that
+    bound) and stays "not physical" at 500× the explicit step (k_b R 2.56, measured 0.750) and
+    for the isotropic symbol (measured 0.565 at the same step)."""
+    import math
+
+    g = Grid(64)
+    sel = Params(time_stepping="stabilised", stabiliser_symbol="selective", time_accuracy=0.05)
+    iso = Params(time_stepping="stabilised", time_accuracy=0.05)
+    for radius in (0.2, 0.35):
+        area = 4 * math.pi * radius ** 2
+        dt = 0.05 / stepping.shape_rate(sel, area)
+        assert stepping.shape_cut(sel, dt, radius) == pytest.approx(3.74, abs=0.01)
+        a = stepping.time_scale_attrs(sel, g, area, dt)
+        assert a["time_axis"] == "physical" and a["time_shape_cut"] == pytest.approx(3.74, abs=0.01)
+        assert stepping.time_scale_attrs(iso, g, area, dt)["time_axis"].startswith("not physical")
+    assert stepping.shape_mobility(sel, g, 0.05 / stepping.shape_rate(sel, 4 * math.pi * 0.04), 0.2) < 0.9
+    dt_e = stepping.Stepper(g, Params()).dt_bound()
+    a500 = stepping.time_scale_attrs(sel, g, 4 * math.pi * 0.04, 500 * dt_e)
+    assert a500["time_shape_cut"] == pytest.approx(2.56, abs=0.02) and a500["time_axis"].startswith("not physical")
+    assert stepping.shape_cut(Params(), 1e-6, 0.2) == math.inf
+    assert stepping.shape_cut(iso, 1e-5, 0.2) == 0.0

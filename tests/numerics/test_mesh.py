@@ -51,6 +51,26 @@ def test_oblate_spheroid_against_its_closed_form_area():
     assert errs[0][0] / errs[1][0] > 3.5 and errs[0][1] / errs[1][1] > 3.5, errs
 
 
+def test_refined_marching_cubes_converges_at_second_order_in_the_factor():
+    # the zero set of the quintic spline sampled 2x, 3x finer: the chords' bias falls as 1/factor²
+    # (measured on this sphere at 32³: area −4.20e-3, −1.05e-3, −4.66e-4; the spline's own error
+    # is O(h⁶)); on the oblate spheroid τ moves towards its closed form by the same factors
+    grid = Grid(32)
+    phi = shapes.sphere(grid, R)
+    errs = [[s / S_SPHERE - 1, v / V_SPHERE - 1] for s, v in
+            [mesh.area_volume(phi, grid)] + [mesh.refined_area_volume(phi, grid, f) for f in (2, 3)]]
+    errs = np.abs(np.array(errs))
+    assert 1.9 < rate((1, 2, 3), errs[:, 0]) < 2.1 and 1.9 < rate((1, 2, 3), errs[:, 1]) < 2.1, errs
+    assert mesh.refined_area_volume(phi, grid, 1) == pytest.approx(mesh.area_volume(phi, grid), rel=1e-12)
+    a, c = 0.3, 0.12
+    oblate = shapes.ellipsoid(grid, a, a, c)
+    tau = integrals.tau_from_area_volume(oblate_area(a, c), 4 / 3 * np.pi * a * a * c)
+    gaps = [abs(integrals.tau_from_area_volume(*mesh.refined_area_volume(oblate, grid, f)) - tau) for f in (1, 3)]
+    assert gaps[1] < gaps[0] / 6, gaps
+    with pytest.raises(ValueError, match="factor"):
+        mesh.refined_area_volume(phi, grid, 1.5)
+
+
 def test_faces_point_outwards_and_the_volume_is_positive():
     grid = Grid(24)
     verts, faces = mesh.zero_level_mesh(shapes.sphere(grid, R), grid)

@@ -223,8 +223,8 @@ properties:
         type: number
         minimum: 1.0
       time_accuracy:
-        description: bound the step by dt * (estimated shape-scale relaxation rate) <= this (omit for none; vesiflow.model.stepping.shape_rate)
-        type: number
+        description: bound the step by dt * (estimated shape-scale relaxation rate) <= this (null = no bound, the step is the gain's; vesiflow.model.stepping.shape_rate)
+        type: [number, "null"]
         exclusiveMinimum: 0.0
       dt_safety:
         description: safety factor on the stability limits

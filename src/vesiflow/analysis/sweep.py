@@ -104,6 +104,10 @@ def case_summary(run: str | Path | xr.Dataset) -> xr.Dataset:
                      "'pinch at step ...' or 'topology change at step ...')",
         "units": "1"})
     final = ds.isel(snapshot_time=-1).drop_vars("snapshot_time")
+    out["tau_refined_final"] = ((), _refined_tau(final.phi.values, grid_of(ds)), {
+        "long_name": f"reduced volume of the final shape: marching cubes on its quintic-spline interpolant "
+                     f"{REFINE_FACTOR}x finer (vesiflow.numerics.mesh.refined_area_volume; the plain "
+                     f"marching-cubes bias / {REFINE_FACTOR ** 2})", "units": "1"})
     out["phi_final"] = final.phi.astype(np.float32).assign_attrs(
         long_name="level set at the end of the run (membrane at phi = 0)", units="1")
     out["phi_midplane"] = _midplane(final.phi).assign_attrs(
@@ -113,6 +117,17 @@ def case_summary(run: str | Path | xr.Dataset) -> xr.Dataset:
     out.attrs = dict(ds.attrs)
     out.attrs["title"] = f"vesiflow case summary {ds.attrs.get('case', '')}"
     return out
+
+
+#: refinement of the final shape's marching cubes for the τ at which it is compared (tau_compared)
+REFINE_FACTOR = 3
+
+
+def _refined_tau(phi: np.ndarray, grid: Grid) -> float:
+    from vesiflow.numerics import integrals, mesh
+
+    s, v = mesh.refined_area_volume(np.asarray(phi, dtype=np.float64), grid, REFINE_FACTOR)
+    return integrals.tau_from_area_volume(s, v) if s > 0 else float("nan")
 
 
 def _energy_law(ds: xr.Dataset, out: xr.Dataset) -> None:
@@ -167,7 +182,11 @@ def _case_shape(d: xr.Dataset, table) -> dict:
     grid = grid_of(d)
     phi = d.phi_final.values.astype(np.float64)
     cls = shape.classify(phi, grid)
-    tau = float(d.tau_mesh_final) if np.isfinite(float(d.tau_mesh_final)) else float(d.tau_final)
+    tau = np.nan
+    for name in ("tau_refined_final", "tau_mesh_final", "tau_final"):    # the most accurate one the file has
+        if name in d and np.isfinite(float(d[name])):
+            tau = float(d[name])
+            break
     out = {"shape_class": cls["shape_class"], "moment_parameter": cls["moment_parameter"],
            "axis": cls["axis"], "center": cls["center"], "tau": tau, "energy_reference": np.nan,
            "max_cells": np.nan, "rms_cells": np.nan, "shift": np.nan, "flip": False,
@@ -303,8 +322,8 @@ def sweep_dataset(summaries: Sequence[str | Path], n_times: int = 101, reference
     out = out.assign_coords(component=("component", ["x", "y", "z"], {"long_name": "vector component",
                                                                         "units": "1"}))
     out["tau_compared"] = ("case", col("tau"), {
-        "long_name": "reduced volume at which the case is compared with the reference (final marching-cubes tau, "
-                     "else the regularised one)", "units": "1"})
+        "long_name": "reduced volume at which the case is compared with the reference (tau_refined_final, else "
+                     "the final marching-cubes tau, else the regularised one)", "units": "1"})
     if table is not None:
         e_ref = col("energy_reference")
         out["energy_reference"] = ("case", e_ref, {

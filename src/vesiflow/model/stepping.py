@@ -134,7 +134,7 @@ from vesiflow.numerics import (
 __all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
            "remove_resultant",
            "membrane_force", "shape_rate", "stabiliser_coefficients", "stabiliser_cut", "stabiliser_slowdown",
-           "shape_mobility", "time_scale_attrs", "time_step_limits"]
+           "shape_cut", "shape_mobility", "time_scale_attrs", "time_step_limits"]
 
 #: Measured explicit stability constants (see the module docstring and bench/dt_limits.py).
 C_BENDING = 0.5
@@ -189,11 +189,19 @@ def shape_rate(params: Params, area: float) -> float:
     return SHAPE_RATE_L2 * params.alpha / (params.Wc * radius ** 3)
 
 
-#: ``time_axis`` of :func:`time_scale_attrs` reads "physical" when the estimated shape-mode
-#: mobility (:func:`shape_mobility`) is above this and ``dt · shape_rate`` below
-#: :data:`PHYSICAL_DT_RATE` (issue 18's 5 % on the rate)
+#: ``time_axis`` of :func:`time_scale_attrs` reads "physical" when ``dt · shape_rate`` is below
+#: :data:`PHYSICAL_DT_RATE` and either the estimated shape-mode mobility (:func:`shape_mobility`)
+#: is above :data:`PHYSICAL_MOBILITY` (issue 18's 5 % on the rate) or, for the selective symbol,
+#: the bending cut relative to the shape scale (:func:`shape_cut`) is at least
+#: :data:`PHYSICAL_SHAPE_CUT`
 PHYSICAL_MOBILITY = 0.95
 PHYSICAL_DT_RATE = 0.1
+#: k_b·R of the selective symbol at which the measured near-sphere relaxation rate is within 5 %
+#: of the redistanced explicit scheme's: 0.970 (64³, R = 0.2, 161× the explicit step, k_b R = 3.74)
+#: where the sheet model of :func:`shape_mobility` gives 0.83, and at 2.56 (500×) 0.750
+#: (docs/validation.md, "Time accuracy", sessions 9 and 13). Under ``time_accuracy: 0.05`` k_b R
+#: is 3.74 whatever R (dt ∝ R³).
+PHYSICAL_SHAPE_CUT = 3.7
 
 
 def shape_mobility(params: Params, grid: Grid, dt: float, radius: float) -> float:
@@ -218,27 +226,41 @@ def shape_mobility(params: Params, grid: Grid, dt: float, radius: float) -> floa
     return float(np.sum(w / stabiliser_slowdown(params, dt, np.sqrt(lam))) / np.sum(w))
 
 
+def shape_cut(params: Params, dt: float, radius: float) -> float:
+    """``k_b · R``: the selective symbol's bending cut (:func:`stabiliser_cut`, ``k_b³ = Cb/dt``)
+    in units of the shape scale 1/R; the stabiliser leaves the wavenumbers below it alone. ``inf``
+    for the explicit scheme or ``dt = 0``, 0 for the isotropic symbol (it damps every wavenumber)."""
+    if params.time_stepping != "stabilised" or dt <= 0:
+        return math.inf
+    cb, _ = stabiliser_cut(params)
+    return (cb / dt) ** (1.0 / 3.0) * radius
+
+
 def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict:
     """What the time stepping does to the time scales of a run with membrane ``area`` and
     (median) step ``dt``, as run attributes: the estimated shape-scale rate
     (:func:`shape_rate`), ``dt`` times it (a first-order step makes a decay of rate r faster
     by about ``dt r / 2``), the stabiliser's slowdown factor at k = 1/R
     (:func:`stabiliser_slowdown`), the estimated mobility of the shape mode
-    (:func:`shape_mobility`), the ``time_accuracy`` the step was chosen for, and
-    ``time_axis``: "physical" when the mobility is above :data:`PHYSICAL_MOBILITY` and
-    ``dt · rate`` below :data:`PHYSICAL_DT_RATE`, otherwise a sentence saying it is not."""
+    (:func:`shape_mobility`), the selective cut in shape units (:func:`shape_cut`), the
+    ``time_accuracy`` the step was chosen for, and ``time_axis``: "physical" under the criterion
+    of :data:`PHYSICAL_DT_RATE` (the sheet model, or the measured cut of the selective symbol),
+    otherwise a sentence saying it is not."""
     rate = shape_rate(params, area)
     radius = math.sqrt(area / (4.0 * math.pi))
     slow = stabiliser_slowdown(params, dt, 1.0 / radius) if dt > 0 else 1.0
     mob = shape_mobility(params, grid, dt, radius)
+    cut = shape_cut(params, dt, radius)
     x = dt * rate
-    if mob >= PHYSICAL_MOBILITY and x <= PHYSICAL_DT_RATE:
+    if x <= PHYSICAL_DT_RATE and (mob >= PHYSICAL_MOBILITY or
+                                  (params.stabiliser_symbol == "selective" and cut >= PHYSICAL_SHAPE_CUT)):
         axis = "physical"
     else:
         axis = (f"not physical: the shape relaxes about {1 / mob:.3g}x slower than the explicit scheme's "
                 f"(estimated), dt*rate {x:.3g}; equilibria only")
     return {"time_shape_rate": rate, "time_shape_radius": radius, "time_dt_median": dt,
             "time_dt_shape_rate": x, "time_shape_slowdown": slow, "time_shape_mobility": mob,
+            "time_shape_cut": cut,
             "time_accuracy": "none" if params.time_accuracy is None else params.time_accuracy,
             "time_bending_force": ("semi-implicit: on the predicted level set (vesiflow.numerics.semi_implicit)"
                                    if params.semi_implicit else "explicit"),

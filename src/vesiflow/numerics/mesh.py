@@ -23,12 +23,13 @@ round-off.
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 from skimage import measure
 
 from vesiflow.grid import Grid
 from vesiflow.numerics import levelset
 
-__all__ = ["zero_level_mesh", "area_volume"]
+__all__ = ["zero_level_mesh", "area_volume", "refined_area_volume"]
 
 
 def zero_level_mesh(phi: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
@@ -91,3 +92,45 @@ def area_volume(phi: np.ndarray, grid: Grid) -> tuple[float, float]:
     area = 0.5 * float(np.linalg.norm(cross, axis=1).sum())
     volume = float(np.einsum("ij,ij->i", a, cross).sum()) / 6.0
     return area, volume
+
+
+#: fine points per block of :func:`refined_area_volume`'s spline evaluation (bounds its memory)
+_REFINE_BLOCK = 1 << 20
+
+
+def refined_area_volume(phi: np.ndarray, grid: Grid, factor: int = 3) -> tuple[float, float]:
+    """``(S, V)`` of the marching-cubes surface of the zero set of φ's quintic B-spline
+    interpolant, sampled on a grid ``factor`` times finer: the chords' second-order bias of
+    :func:`area_volume` falls by ``factor²`` (measured order 2 in ``factor``,
+    tests/numerics/test_mesh.py), and the zero set is that of the spline, which the
+    closest-point redistancing uses too (:mod:`vesiflow.numerics.redistance`). For the final
+    shapes of a sweep, where the plain marching-cubes τ of a 64³ dumbbell neck is 0.003 low.
+
+    ``phi``: shape ``grid.shape``, φ < 0 inside, the zero set away from the walls (the spline is
+    fitted with mirror ends). Only the box around the inside (two cells beyond it) is refined,
+    in blocks of planes. Cost at 64³, factor 3: a few seconds."""
+    phi = levelset._check_scalar(phi, grid)
+    if factor < 1 or int(factor) != factor:
+        raise ValueError(f"factor must be a positive integer, got {factor!r}")
+    factor = int(factor)
+    inside = np.nonzero(phi < 0)
+    if inside[0].size == 0 or inside[0].size == phi.size:
+        return 0.0, 0.0
+    lo = [max(int(i.min()) - 2, 0) for i in inside]
+    hi = [min(int(i.max()) + 3, n) for i, n in zip(inside, phi.shape)]
+    coef = ndimage.spline_filter(np.asarray(phi, dtype=np.float64), order=5, mode="mirror")
+    axes = [a + np.arange((b - a - 1) * factor + 1) / factor for a, b in zip(lo, hi)]
+    fine = np.empty(tuple(ax.size for ax in axes))
+    plane = fine.shape[1] * fine.shape[2]
+    yy, zz = np.meshgrid(axes[1], axes[2], indexing="ij")
+    step = max(1, _REFINE_BLOCK // plane)
+    for i0 in range(0, fine.shape[0], step):
+        xs = axes[0][i0:i0 + step]
+        pts = np.stack([np.repeat(xs, plane), np.tile(yy.ravel(), xs.size), np.tile(zz.ravel(), xs.size)])
+        fine[i0:i0 + step] = ndimage.map_coordinates(coef, pts, order=5, mode="mirror",
+                                                     prefilter=False).reshape(xs.size, *yy.shape)
+    h = np.asarray(grid.spacing)
+    centre0 = np.asarray(grid.lower) + (np.asarray(lo) + 0.5) * h     # the first fine point, a cell centre
+    lower = centre0 - 0.5 * h / factor
+    sub = Grid(fine.shape, lower=tuple(lower), upper=tuple(lower + np.asarray(fine.shape) * h / factor))
+    return area_volume(fine, sub)

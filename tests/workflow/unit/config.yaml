@@ -25,10 +25,14 @@ model:
   Wc: 0.3
   area_constraint: 1.0e+6
   time_stepping: stabilised
+  stabiliser_symbol: isotropic
+  redistance_every: 0
+  redistance_spread: false
 run:
   t_end: 5.0e-5
   dt: 5.0e-6
   dt_gain: 100     # the default config's 1000 is inherited otherwise (dt is given: no effect on the step)
+  time_accuracy: null
   diagnostics_every: 5
   output_interval: 0.0125
   stationary_window: 0.01
