@@ -22,10 +22,12 @@ rank-one correction), *transport* (WENO5 of φ and r0, one pass on the transport
 step: *constraint* (the fluid solves of the implicit constraint's response, total time / steps;
 ``solves`` of them in the timed steps) and *diagnostics* (one ``diagnostics.measure`` per
 ``run.diagnostics_every`` steps, with the thickness one row in ``THICKNESS_EVERY``, over that
-interval; ``/record`` a row with the thickness). Clock (``--clock``): the process's CPU time by
+interval; ``/record`` a row with the thickness) and *redist* (``redistance_every``: the
+redistancings and the spread's per-step increments, total time / steps; time ``--steps`` to a
+multiple of ``redistance_every`` to amortise them fully). Clock (``--clock``): the process's CPU time by
 default with one thread (what the step costs, whatever else runs on the machine), wall time
 otherwise. ``step`` is the median of the
-step without the constraint's solves plus their amortised cost; ``ratio`` = step / floor.
+step without the constraint's solves and the redistancing plus their amortised costs; ``ratio`` = step / floor.
 ``peak MB``: the process's peak resident memory so far (sizes run in the order given: the
 largest N's peak is its own). ``--full`` also times the whole-grid evaluation (box=False) for comparison; ``--numpy-forces``
 the numpy force path.
@@ -108,7 +110,8 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
         s = st.step(s, st.stable_dt(s))
         floor_ms(ref)
     solves0 = getattr(st, "response_solves", 0)
-    total, floor, parts = [], [], {"forces": [], "fluid": [], "transport": [], "filter": [], "constraint": []}
+    total, floor = [], []
+    parts = {"forces": [], "fluid": [], "transport": [], "filter": [], "constraint": [], "redistance": []}
     diag_ms, diag_full = [], []
     for k in range(steps):
         timings.clear()
@@ -130,12 +133,13 @@ def bench(n: int, params: Params, steps: int, warm: int, threads: int, every: in
             diag_full.append(1e3 * (clock() - t0))
     med = statistics.median
     constraint = sum(parts["constraint"]) / steps
-    step = med([a - b for a, b in zip(total, parts["constraint"])]) + constraint
+    redist = sum(parts["redistance"]) / steps
+    step = med([a - b - c for a, b, c in zip(total, parts["constraint"], parts["redistance"])]) + constraint + redist
     geo = st.last_geometry
     return {"N": n, "step": step, "min": min(total), "floor": med(floor),
-            **{key: med(v) for key, v in parts.items() if key != "constraint"},
+            **{key: med(v) for key, v in parts.items() if key not in ("constraint", "redistance")},
             "fluid": med([a - b for a, b in zip(parts["fluid"], parts["constraint"])]),
-            "constraint": constraint, "solves": getattr(st, "response_solves", 0) - solves0,
+            "constraint": constraint, "redistance": redist, "solves": getattr(st, "response_solves", 0) - solves0,
             "diag_record": med(diag_full) if diag_ms else float("nan"),
             # rows without the thickness, and one in THICKNESS_EVERY with it (runs.simulate)
             "diagnostics": (med(diag_ms) + (med(diag_full) - med(diag_ms)) / getattr(diagnostics, "THICKNESS_EVERY", 1))
@@ -184,7 +188,7 @@ def main(argv=None):
           f"model {model} (from {args.config}); diagnostics every {every} steps; "
           f"forces by {'numpy' if args.numpy_forces else 'numba kernels'}")
     print(f"{'N':>4s} {'forces':>6s} {'floor':>7s} {'step':>7s} {'ratio':>5s} {'(min)':>7s} {'forces':>7s} "
-          f"{'fluid':>7s} {'transp':>7s} {'filter':>6s} {'constr':>6s} {'solves':>6s} {'diag':>6s} "
+          f"{'fluid':>7s} {'transp':>7s} {'filter':>6s} {'constr':>6s} {'solves':>6s} {'redist':>6s} {'diag':>6s} "
           f"{'/record':>7s} {'peak MB':>7s}  box")
     rows = {}
     for n in args.sizes:
@@ -197,7 +201,7 @@ def main(argv=None):
             print(f"{n:4d} {'box' if box else 'full':>6s} {r['floor']:7.1f} {r['step']:7.1f} "
                   f"{r['step'] / r['floor']:5.2f} {r['min']:7.1f} {r['forces']:7.1f} {r['fluid']:7.1f} "
                   f"{r['transport']:7.1f} {r['filter']:6.1f} {r['constraint']:6.1f} {r['solves']:3d}/{steps:<2d} "
-                  f"{r['diagnostics']:6.1f} {r['diag_record']:7.1f} "
+                  f"{r['redistance']:6.1f} {r['diagnostics']:6.1f} {r['diag_record']:7.1f} "
                   f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:7.0f}  {r['box']} "
                   f"({100 * r['box_fraction']:.0f} % of the grid), last dt {r['dt']:.3g}, "
                   f"{r['rejections']} CFL retries", flush=True)
