@@ -130,7 +130,7 @@ def phase_diagram(sweep, path) -> Path:
         bad = ds.isel(case=np.flatnonzero(~resolved))
         ax.plot(bad.tau_final, bad.energy_final, "x", color="0.5",
                 label="under-resolved (regularised and mesh τ differ by > 0.01)")
-    ax.set_xlabel(r"reduced volume $\tau$ (eq 28; marching cubes)")
+    ax.set_xlabel(r"reduced volume $\tau$ (eq 28; refined marching cubes)")
     ax.set_ylabel(r"reduced bending energy $e=\int H^2\,dS/16\pi$")
     ax.legend(fontsize=7)
     ax.set_title("phase diagram (open: initial shapes)")
