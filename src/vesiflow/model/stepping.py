@@ -252,8 +252,7 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict
     mob = shape_mobility(params, grid, dt, radius)
     cut = shape_cut(params, dt, radius)
     x = dt * rate
-    if x <= PHYSICAL_DT_RATE and (mob >= PHYSICAL_MOBILITY or
-                                  (params.stabiliser_symbol == "selective" and cut >= PHYSICAL_SHAPE_CUT)):
+    if x <= PHYSICAL_DT_RATE and (mob >= PHYSICAL_MOBILITY or cut >= PHYSICAL_SHAPE_CUT):   # (cut 0: isotropic)
         axis = "physical"
     else:
         axis = (f"not physical: the shape relaxes about {1 / mob:.3g}x slower than the explicit scheme's "

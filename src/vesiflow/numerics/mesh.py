@@ -102,9 +102,11 @@ def refined_area_volume(phi: np.ndarray, grid: Grid, factor: int = 3) -> tuple[f
     """``(S, V)`` of the marching-cubes surface of the zero set of φ's quintic B-spline
     interpolant, sampled on a grid ``factor`` times finer: the chords' second-order bias of
     :func:`area_volume` falls by ``factor²`` (measured order 2 in ``factor``,
-    tests/numerics/test_mesh.py), and the zero set is that of the spline, which the
-    closest-point redistancing uses too (:mod:`vesiflow.numerics.redistance`). For the final
-    shapes of a sweep, where the plain marching-cubes τ of a 64³ dumbbell neck is 0.003 low.
+    tests/numerics/test_mesh.py). The spline is scipy's with mirror ends
+    (:func:`scipy.ndimage.spline_filter`), not the redistancing's wall-extended one
+    (:func:`vesiflow.numerics.redistance.spline_coefficients`): the two differ only within a few
+    cells of the walls, where no membrane is. For the final shapes of a sweep, where the plain
+    marching-cubes τ of a 64³ dumbbell neck is 0.003 low.
 
     ``phi``: shape ``grid.shape``, φ < 0 inside, the zero set away from the walls (the spline is
     fitted with mirror ends). Only the box around the inside (two cells beyond it) is refined,
