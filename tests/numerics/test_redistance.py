@@ -11,7 +11,7 @@ from scipy import ndimage
 
 from vesiflow.grid import Grid
 from vesiflow.model import shapes
-from vesiflow.numerics import _redistance_kernels, _stencils, forces, integrals, mesh, redistance
+from vesiflow.numerics import _redistance_kernels, _stencils, forces, integrals, mesh, redistance, regularization
 
 
 @pytest.fixture(autouse=True)
@@ -356,3 +356,64 @@ def test_band_distortion_reads_the_spacing_of_the_level_sets():
     assert 0 <= redistance.band_distortion(d, grid) < 6e-3
     assert abs(redistance.band_distortion(1.3 * d, grid) - 0.3) < 4e-3
     assert redistance.band_distortion(d + 1.0, grid) == 0.0
+
+
+def _stretch_factor_numpy(phi, phi_new, grid, stretch_cells=6.0):
+    """The r0 factor written with the forces' numpy stencils (the reference of the kernel)."""
+    def norm(f):
+        g = _stencils.gradient(f, grid.spacing)
+        return np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
+    n_old, n_new = norm(phi), norm(phi_new)
+    inside = (np.abs(phi_new) < stretch_cells * grid.dx) & (n_old > 1e-12)
+    out = np.ones(grid.shape)
+    out[inside] = n_new[inside] / n_old[inside]
+    return out
+
+
+def test_the_r0_factor_kernel_is_the_numpy_stencil_to_the_bit():
+    """``stretch_factor`` (one Numba pass) against the numpy stencils of
+    :mod:`vesiflow.numerics._stencils`: identical to the bit, on a redistancing of the distorted
+    sphere and on random fields of an anisotropic box (unequal spacings and sizes, the walls'
+    one-sided stencils, a field whose gradient vanishes somewhere)."""
+    grid, phi, _, _, _ = _case(24)
+    new = redistance.redistance(phi, grid).phi
+    assert np.array_equal(redistance.stretch_factor(phi, new, grid), _stretch_factor_numpy(phi, new, grid))
+    box = Grid((9, 12, 14), upper=(0.9, 1.3, 1.2))
+    rng = np.random.default_rng(11)
+    a = 0.05 * rng.standard_normal(box.shape)
+    a[3:6, 3:6, 3:6] = 0.01                                  # |∇a| = 0 in the middle of the cube
+    b = a + 0.01 * rng.standard_normal(box.shape)
+    for cells in (1.0, 6.0):
+        got = redistance.stretch_factor(a, b, box, cells)
+        assert np.array_equal(got, _stretch_factor_numpy(a, b, box, cells))
+        assert np.count_nonzero(got != 1.0) > 10
+    with pytest.raises(ValueError, match="grid's shape"):
+        redistance.stretch_factor(a[:-1], b[:-1], box)
+
+
+def test_the_band_and_volume_boxes_give_the_full_grids_answers():
+    """Two shortcuts of :func:`redistance.redistance`: the distance transform that selects the
+    band runs on the box of the sign-change cells only (:func:`redistance._reach`), and the
+    volume is kept by marching cubes on the box around the inside (:func:`redistance._keep_volume`).
+    Against the full grid on the distorted ellipsoid at 32³: the band's reach and nearest cells
+    identical; the volume shift the same to round-off: the sums of the two meshes differ by a few
+    ulps of V, which moves c = ΔV/S by about 1e-16 V/S (measured 3e-17 against V/S = 0.07;
+    bound 1e-14 V/S)."""
+    grid, phi, _, _, _ = _case(32, "ellipsoid")
+    change = regularization.sign_change_cells(phi)
+    cells = 9.0
+    reach, nearest = redistance._reach(change, cells)
+    full, full_near = ndimage.distance_transform_edt(~change, return_indices=True)
+    band = full <= cells
+    assert band.sum() > 5000 and np.array_equal(reach <= cells, band)
+    assert np.array_equal(reach[band], full[band])
+    assert np.array_equal(nearest[:, band], full_near[:, band])
+    new = redistance.redistance(phi, grid, keep_volume=False).phi
+    shifted, c = redistance._keep_volume(phi, new, grid)
+    _, target = mesh.area_volume(phi, grid)
+    c_full = 0.0
+    for _ in range(2):
+        area, vol = mesh.area_volume(new - c_full, grid)
+        c_full += (target - vol) / area
+    assert abs(c * grid.dx - c_full) <= 1e-14 * target / area
+    assert abs(c) > 1e-5

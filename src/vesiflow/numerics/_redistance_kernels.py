@@ -10,7 +10,12 @@ min ½|y − x|² subject to f(y) = 0,
 with the spline's exact gradient and Hessian (:func:`_spline`), started from two projections
 y ← y − f ∇f/|∇f|²; a Newton step is shortened to at most ``MAX_STEP`` cells. A cell whose Newton
 iteration does not converge (a point near the medial axis, where I + λ∇²f is singular) falls back
-to the damped iteration of Chopp (2001) (:func:`_chopp`). Coordinates are cell indices.
+to the damped iteration of Chopp (2001) (:func:`_chopp`). Coordinates are cell indices. The
+projections and the fallback evaluate only the value and gradient (``second=False``).
+
+:func:`stretch_factor`: the r0 factor |∇φ̃|/|∇φ| of
+:func:`vesiflow.numerics.redistance.stretch_factor` in one pass, with the gradients computed only
+where it is applied (a spread redistancing applies it at every step).
 """
 
 from __future__ import annotations
@@ -20,8 +25,10 @@ from numba import njit, prange
 
 #: longest Newton step, in cells
 MAX_STEP = 0.5
-#: convergence: Newton step and |f|/|∇f| below this many cells
-TOL = 1e-9
+#: convergence: Newton step and |f|/|∇f| below this many cells. The iteration converges
+#: quadratically, so the point it stops at is off by about the square of its last step (≲ 1e-11
+#: cells); 1e-9 took one evaluation more per cell and moved the distances by ≤ 3e-13 cells
+TOL = 1e-6
 
 
 @njit(inline="always", cache=True)
@@ -56,49 +63,73 @@ def _basis(t, w, dw, d2w):
     return k0
 
 
+@njit(inline="always", cache=True)
+def _knots(k0, n, out):
+    """The 6 coefficient indices k0 … k0+5 on an axis of n coefficients into ``out``, by
+    :func:`_mirror` only where they leave the axis (never for a point inside the grid: the
+    coefficients extend ``redistance._PAD`` cells past each wall)."""
+    if k0 >= 0 and k0 + 5 < n:
+        for m in range(6):
+            out[m] = k0 + m
+    else:
+        for m in range(6):
+            out[m] = _mirror(k0 + m, n)
+
+
 @njit(cache=True)
-def _spline(coef, y0, y1, y2, out, ws, kz):
-    """Value, gradient and Hessian of the spline at (y0, y1, y2) (index coordinates):
-    ``out`` = [f, fx, fy, fz, fxx, fyy, fzz, fxy, fxz, fyz]; ``ws`` (9, 6) and ``kz`` (6,
-    integer) are scratch space."""
+def _spline(coef, y0, y1, y2, out, ws, kk, second):
+    """Value and gradient of the spline at (y0, y1, y2) (index coordinates), with its Hessian
+    when ``second``: ``out`` = [f, fx, fy, fz, fxx, fyy, fzz, fxy, fxz, fyz] (the last six left
+    as they were without ``second``; the first four are the same to the bit either way). ``ws``
+    (9, 6) and ``kk`` (3, 6, integer) are scratch space."""
     nx, ny, nz = coef.shape
     wx = ws[0]; dx = ws[1]; ddx = ws[2]
     wy = ws[3]; dy = ws[4]; ddy = ws[5]
     wz = ws[6]; dz = ws[7]; ddz = ws[8]
-    ix = _basis(y0, wx, dx, ddx)
-    iy = _basis(y1, wy, dy, ddy)
-    iz = _basis(y2, wz, dz, ddz)
-    for c in range(6):
-        kz[c] = _mirror(iz + c, nz)
-    for q in range(10):
-        out[q] = 0.0
+    kx = kk[0]; ky = kk[1]; kz = kk[2]
+    _knots(_basis(y0, wx, dx, ddx), nx, kx)
+    _knots(_basis(y1, wy, dy, ddy), ny, ky)
+    _knots(_basis(y2, wz, dz, ddz), nz, kz)
+    f = 0.0; fx = 0.0; fy = 0.0; fz = 0.0
+    fxx = 0.0; fyy = 0.0; fzz = 0.0; fxy = 0.0; fxz = 0.0; fyz = 0.0
     for a in range(6):
-        i = _mirror(ix + a, nx)
+        i = kx[a]
         b00 = 0.0; b01 = 0.0; b02 = 0.0; b10 = 0.0; b11 = 0.0; b20 = 0.0
         for b in range(6):
-            j = _mirror(iy + b, ny)
+            j = ky[b]
             a0 = 0.0; a1 = 0.0; a2 = 0.0
-            for c in range(6):
-                v = coef[i, j, kz[c]]
-                a0 += wz[c] * v
-                a1 += dz[c] * v
-                a2 += ddz[c] * v
+            if second:
+                for c in range(6):
+                    v = coef[i, j, kz[c]]
+                    a0 += wz[c] * v
+                    a1 += dz[c] * v
+                    a2 += ddz[c] * v
+            else:
+                for c in range(6):
+                    v = coef[i, j, kz[c]]
+                    a0 += wz[c] * v
+                    a1 += dz[c] * v
             b00 += wy[b] * a0
             b01 += wy[b] * a1
-            b02 += wy[b] * a2
             b10 += dy[b] * a0
-            b11 += dy[b] * a1
-            b20 += ddy[b] * a0
-        out[0] += wx[a] * b00
-        out[1] += dx[a] * b00
-        out[2] += wx[a] * b10
-        out[3] += wx[a] * b01
-        out[4] += ddx[a] * b00
-        out[5] += wx[a] * b20
-        out[6] += wx[a] * b02
-        out[7] += dx[a] * b10
-        out[8] += dx[a] * b01
-        out[9] += wx[a] * b11
+            if second:
+                b02 += wy[b] * a2
+                b11 += dy[b] * a1
+                b20 += ddy[b] * a0
+        f += wx[a] * b00
+        fx += dx[a] * b00
+        fy += wx[a] * b10
+        fz += wx[a] * b01
+        if second:
+            fxx += ddx[a] * b00
+            fyy += wx[a] * b20
+            fzz += wx[a] * b02
+            fxy += dx[a] * b10
+            fxz += dx[a] * b01
+            fyz += wx[a] * b11
+    out[0] = f; out[1] = fx; out[2] = fy; out[3] = fz
+    if second:
+        out[4] = fxx; out[5] = fyy; out[6] = fzz; out[7] = fxy; out[8] = fxz; out[9] = fyz
 
 
 @njit(cache=True)
@@ -109,9 +140,9 @@ def evaluate(coef, points):
     out = np.empty((10, m))
     buf = np.empty(10)
     ws = np.empty((9, 6))
-    kz = np.empty(6, dtype=np.int64)
+    kk = np.empty((3, 6), dtype=np.int64)
     for p in range(m):
-        _spline(coef, points[0, p], points[1, p], points[2, p], buf, ws, kz)
+        _spline(coef, points[0, p], points[1, p], points[2, p], buf, ws, kk, True)
         out[:, p] = buf
     return out
 
@@ -147,19 +178,20 @@ def _solve4(A, r, x):
 
 
 @njit(cache=True)
-def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kz, lin):
-    """Newton's method of the module docstring from y (in place); True when converged."""
+def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
+    """Newton's method of the module docstring from y (in place); True when converged, and then
+    ``buf`` holds the spline's value and gradient at y (:func:`_spline`)."""
     A = lin[:, :4]
     r = lin[:, 4]
     d = lin[:, 5]
     for _ in range(2):                                   # two projections onto f = 0
-        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)
         g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
         if g2 < 1e-30:
             return False
         for a in range(3):
             y[a] -= buf[0] * buf[1 + a] / g2
-    _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+    _spline(coef, y[0], y[1], y[2], buf, ws, kk, True)
     g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
     lam = ((x0 - y[0]) * buf[1] + (x1 - y[1]) * buf[2] + (x2 - y[2]) * buf[3]) / g2
     for _ in range(iterations):
@@ -182,7 +214,7 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kz, lin):
         for a in range(3):
             y[a] += scale * d[a]
         lam += scale * d[3]
-        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        _spline(coef, y[0], y[1], y[2], buf, ws, kk, True)
         gn = np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3])
         if scale == 1.0 and size < TOL and abs(buf[0]) < TOL * gn:
             return True
@@ -190,16 +222,16 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kz, lin):
 
 
 @njit(cache=True)
-def _chopp(coef, x0, x1, x2, y, iterations, buf, ws, kz):
+def _chopp(coef, x0, x1, x2, y, iterations, buf, ws, kk):
     """The damped closest-point iteration of Chopp (2001) from y (in place): a projection onto
     f = 0, then half the tangential offset towards x (at most ¼ cell)."""
     x = (x0, x1, x2)
     for _ in range(iterations):
-        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)
         g2 = max(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3], 1e-30)
         for a in range(3):
             y[a] -= buf[0] * buf[1 + a] / g2
-        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+        _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)
         gn = max(np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]), 1e-30)
         rn = 0.0
         for a in range(3):
@@ -217,29 +249,73 @@ def _chopp(coef, x0, x1, x2, y, iterations, buf, ws, kz):
 @njit(parallel=True, cache=True)
 def closest_points(coef, cells, start, iterations, fallback_iterations):
     """Closest points (3, m) on the spline's zero set of the cells ``cells`` (3, m, integer
-    indices), each started from ``start`` (3, m); returns ``(points, residual, fell_back)`` with
-    the residual |f(y)|/|∇f(y)| (cells) and a flag per cell for the Chopp fallback."""
+    indices), each started from ``start`` (3, m); returns ``(points, gradient, residual,
+    fell_back)`` with the spline's gradient (3, m) at each point (index units), the residual
+    |f(y)|/|∇f(y)| (cells) and a flag per cell for the Chopp fallback."""
     m = cells.shape[1]
     points = np.empty((3, m))
+    gradient = np.empty((3, m))
     residual = np.empty(m)
     fell_back = np.zeros(m, dtype=np.bool_)
     for p in prange(m):
         buf = np.empty(10)
         y = np.empty(3)
         ws = np.empty((9, 6))
-        kz = np.empty(6, dtype=np.int64)
+        kk = np.empty((3, 6), dtype=np.int64)
         lin = np.empty((4, 6))
         x0, x1, x2 = float(cells[0, p]), float(cells[1, p]), float(cells[2, p])
         for a in range(3):
             y[a] = start[a, p]
-        if not _newton(coef, x0, x1, x2, y, iterations, buf, ws, kz, lin):
+        if not _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
             for a in range(3):
                 y[a] = start[a, p]
-            _chopp(coef, x0, x1, x2, y, fallback_iterations, buf, ws, kz)
+            _chopp(coef, x0, x1, x2, y, fallback_iterations, buf, ws, kk)
             fell_back[p] = True
-        _spline(coef, y[0], y[1], y[2], buf, ws, kz)
+            _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)
         gn = max(np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]), 1e-30)
         residual[p] = abs(buf[0]) / gn
         for a in range(3):
             points[a, p] = y[a]
-    return points, residual, fell_back
+            gradient[a, p] = buf[1 + a]
+    return points, gradient, residual, fell_back
+
+
+@njit(inline="always", cache=True)
+def _derivative(f, i, j, k, axis, n, h):
+    """∂f/∂x_axis at cell (i, j, k): the arithmetic of
+    :func:`vesiflow.numerics._stencils.first_derivative` (centred inside, one-sided second order
+    at the ends), so the two agree to the bit."""
+    m = (i, j, k)[axis]
+    di = 1 if axis == 0 else 0
+    dj = 1 if axis == 1 else 0
+    dk = 1 if axis == 2 else 0
+    if m == 0:
+        return (-3.0 * f[i, j, k] + 4.0 * f[i + di, j + dj, k + dk] - f[i + 2 * di, j + 2 * dj, k + 2 * dk]) / (2.0 * h)
+    if m == n - 1:
+        return (3.0 * f[i, j, k] - 4.0 * f[i - di, j - dj, k - dk] + f[i - 2 * di, j - 2 * dj, k - 2 * dk]) / (2.0 * h)
+    return (f[i + di, j + dj, k + dk] - f[i - di, j - dj, k - dk]) / (2.0 * h)
+
+
+@njit(inline="always", cache=True)
+def _norm(f, i, j, k, nx, ny, nz, hx, hy, hz):
+    g0 = _derivative(f, i, j, k, 0, nx, hx)
+    g1 = _derivative(f, i, j, k, 1, ny, hy)
+    g2 = _derivative(f, i, j, k, 2, nz, hz)
+    return np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+
+
+@njit(cache=True)
+def stretch_factor(old, new, hx, hy, hz, limit):
+    """|∇new|/|∇old| where |new| < ``limit`` and |∇old| > 1e-12, 1 elsewhere (array of the
+    fields' shape; gradients by the centred stencil of :mod:`vesiflow.numerics._stencils`,
+    computed only where the factor is)."""
+    nx, ny, nz = old.shape
+    out = np.ones(old.shape)
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                if abs(new[i, j, k]) < limit:
+                    n_old = _norm(old, i, j, k, nx, ny, nz, hx, hy, hz)
+                    if n_old > 1e-12:
+                        out[i, j, k] = _norm(new, i, j, k, nx, ny, nz, hx, hy, hz) / n_old
+    return out

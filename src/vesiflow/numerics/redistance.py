@@ -146,16 +146,17 @@ def spline_coefficients(phi: np.ndarray) -> np.ndarray:
 
 
 def _closest(phi, grid, band_cells, iterations):
-    """The closest-point pass of :func:`signed_distance`: ``(d, idx, points, coef, residual,
+    """The closest-point pass of :func:`signed_distance`: ``(d, idx, points, grad, residual,
     fallbacks)`` with the computed cells ``idx`` (a tuple of index arrays, None when φ has no
-    sign change), their closest ``points`` (3, m; index coordinates) and the spline ``coef``."""
+    sign change), their closest ``points`` (3, m; index coordinates) and the spline's gradient
+    ``grad`` (3, m; index units) there."""
     h = grid.dx
     far = np.where(phi < 0, -band_cells * h, band_cells * h)
     g = _stencils.gradient(phi, grid.spacing)
     change = regularization.sign_change_cells(phi)
     if not change.any():
         return far, None, None, None, 0.0, 0
-    reach, nearest = ndimage.distance_transform_edt(~change, return_indices=True)
+    reach, nearest = _reach(change, band_cells + 1.0)
     idx = np.nonzero(reach <= band_cells + 1.0)
     coef = spline_coefficients(phi)
     cells = np.stack(idx).astype(np.int64)
@@ -170,7 +171,7 @@ def _closest(phi, grid, band_cells, iterations):
     start_near = near - phi[tuple(near)] * gn / np.maximum(np.einsum("im,im->m", gn, gn), 1e-30)
     jump = np.sqrt(np.einsum("im,im->m", start - cells, start - cells))
     start = np.where(jump > reach + 2.0, start_near, start)
-    points, residual, fell_back = _redistance_kernels.closest_points(
+    points, grad, residual, fell_back = _redistance_kernels.closest_points(
         coef, cells + _PAD, np.ascontiguousarray(start + _PAD), int(iterations), _FALLBACK_ITERATIONS)
     points -= _PAD
     # The zero set is within a cell of the nearest sign-change cell: a closest point farther than
@@ -178,14 +179,14 @@ def _closest(phi, grid, band_cells, iterations):
     dist = np.sqrt(np.einsum("im,im->m", points - cells, points - cells))
     wrong = dist > reach + 1.5
     if wrong.any():
-        redo, res2, fb2 = _redistance_kernels.closest_points(
+        redo, grad2, res2, fb2 = _redistance_kernels.closest_points(
             coef, np.ascontiguousarray(cells[:, wrong] + _PAD), np.ascontiguousarray(start_near[:, wrong] + _PAD),
             int(iterations), _FALLBACK_ITERATIONS)
-        points[:, wrong], residual[wrong], fell_back[wrong] = redo - _PAD, res2, fb2
+        points[:, wrong], grad[:, wrong], residual[wrong], fell_back[wrong] = redo - _PAD, grad2, res2, fb2
     dist = np.sqrt(np.einsum("im,im->m", points - cells, points - cells)) * h
     d = far
     d[idx] = np.where(phi[idx] < 0, -1.0, 1.0) * np.minimum(dist, band_cells * h)
-    return d, idx, points, coef, float(residual.max()), int(np.count_nonzero(fell_back))
+    return d, idx, points, grad, float(residual.max()), int(np.count_nonzero(fell_back))
 
 
 def signed_distance(phi: np.ndarray, grid: Grid, band_cells: float = 8.0, iterations: int = _MAX_ITERATIONS):
@@ -201,7 +202,7 @@ def signed_distance(phi: np.ndarray, grid: Grid, band_cells: float = 8.0, iterat
     return d, residual, fallbacks
 
 
-def medial_cells(shape: tuple, idx: tuple, points: np.ndarray, coef: np.ndarray, depth: np.ndarray,
+def medial_cells(shape: tuple, idx: tuple, grad: np.ndarray, depth: np.ndarray,
                  angle_deg: float = MEDIAL_ANGLE_DEG, depth_cells: float = MEDIAL_DEPTH_CELLS) -> np.ndarray:
     """Cells next to a kink of the distance function (boolean, ``shape``): a computed cell whose
     face neighbour (also computed) has its closest point on a part of the zero set whose normal
@@ -210,12 +211,11 @@ def medial_cells(shape: tuple, idx: tuple, points: np.ndarray, coef: np.ndarray,
     radius R the angle between neighbours is about Δx/(R − d): only a cell within about a cell
     of the centre of curvature is flagged. Only cells with ``depth`` (|d|, cells, shape ``shape``)
     below ``depth_cells`` take part: a deeper kink is outside the force stencils of the delta
-    band. Normals: the spline's gradient at the closest point (``coef`` of
-    :func:`spline_coefficients`, ``points`` ``(3, m)`` in the grid's index coordinates)."""
+    band. Normals: ``grad`` ``(3, m)``, the gradient of the spline of :func:`spline_coefficients`
+    at the closest points of the cells ``idx`` (any common scale)."""
     flagged = np.zeros(shape, dtype=bool)
     if idx is None:
         return flagged
-    grad = _redistance_kernels.evaluate(coef, np.ascontiguousarray(points + _PAD))[1:4]
     normal = np.full((3,) + tuple(shape), np.nan)
     normal[(slice(None),) + idx] = grad / np.maximum(np.sqrt(np.einsum("im,im->m", grad, grad)), 1e-30)
     normal[:, depth >= depth_cells] = np.nan
@@ -271,13 +271,18 @@ def band_distortion(phi: np.ndarray, grid: Grid, band_cells: float = ZERO_BAND_C
 def stretch_factor(phi: np.ndarray, phi_new: np.ndarray, grid: Grid, stretch_cells: float = 6.0) -> np.ndarray:
     """|∇φ̃|/|∇φ| where |φ̃| < ``stretch_cells`` Δx, 1 elsewhere (shape ``grid.shape``): the
     factor that keeps the stretch |∇φ|/r0 pointwise when φ → φ̃ (module docstring). |∇φ| by the
-    forces' centred stencil; where it vanishes the factor is 1."""
-    n_old, _ = _grad_norm(phi, grid)
-    n_new, _ = _grad_norm(phi_new, grid)
-    inside = (np.abs(phi_new) < stretch_cells * grid.dx) & (n_old > 1e-12)
-    out = np.ones(grid.shape)
-    out[inside] = n_new[inside] / n_old[inside]
-    return out
+    forces' centred stencil (to the bit); where it vanishes the factor is 1. One Numba pass that
+    computes the gradients only where the factor is (it runs at every step of a spread
+    redistancing)."""
+    phi = np.ascontiguousarray(phi, dtype=np.float64)
+    phi_new = np.ascontiguousarray(phi_new, dtype=np.float64)
+    if phi.shape != tuple(grid.shape) or phi_new.shape != tuple(grid.shape):
+        raise ValueError(f"phi and phi_new must have the grid's shape {tuple(grid.shape)}, "
+                         f"got {phi.shape} and {phi_new.shape}")
+    if min(grid.shape) < 3:
+        raise ValueError(f"stretch_factor needs at least 3 cells per axis, got {tuple(grid.shape)}")
+    hx, hy, hz = (float(h) for h in grid.spacing)
+    return _redistance_kernels.stretch_factor(phi, phi_new, hx, hy, hz, float(stretch_cells) * grid.dx)
 
 
 def zero_set_shift(phi: np.ndarray, phi_new: np.ndarray, grid: Grid) -> tuple[float, float]:
@@ -335,18 +340,53 @@ def _touches_the_walls(phi: np.ndarray) -> bool:
     return any(bool((f <= 0).any()) for f in faces)
 
 
+def _box_slices(mask: np.ndarray, margin: int) -> tuple[list, list]:
+    """``(lo, hi)``: the index bounds of the box around the True cells of ``mask``, ``margin``
+    cells beyond them, clipped to the array."""
+    where = np.nonzero(mask)
+    lo = [max(int(i.min()) - margin, 0) for i in where]
+    hi = [min(int(i.max()) + margin + 1, n) for i, n in zip(where, mask.shape)]
+    return lo, hi
+
+
+def _reach(change: np.ndarray, cells: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(reach, nearest)`` of :func:`scipy.ndimage.distance_transform_edt` of ``~change``
+    (the distance in cells to the nearest ``change`` cell and that cell's indices, shape
+    ``(3,) + change.shape``), computed on the box ``cells`` + 1 cells around the ``change`` cells
+    only: inside it they are the full grid's (every cell within ``cells`` of a change cell is in
+    the box); outside it reach is +inf and nearest −1."""
+    lo, hi = _box_slices(change, int(np.ceil(cells)) + 1)
+    box = tuple(slice(a, b) for a, b in zip(lo, hi))
+    sub_reach, sub_near = ndimage.distance_transform_edt(~change[box], return_indices=True)
+    reach = np.full(change.shape, np.inf)
+    nearest = np.full((3,) + change.shape, -1, dtype=sub_near.dtype)
+    reach[box] = sub_reach
+    for a in range(3):
+        nearest[(a,) + box] = sub_near[a] + lo[a]
+    return reach, nearest
+
+
 def _keep_volume(phi: np.ndarray, new: np.ndarray, grid: Grid) -> tuple[np.ndarray, float]:
     """``new`` − c with the constant c that gives it the marching-cubes volume of ``phi`` (two
     Newton steps of V(new − c) = V(phi), dV/dc = area), and c in cells; a cell that the shift
     would move across zero keeps its value (no cell changes sign; |c| ≈ 4e-5 cells in a run). Left
-    alone (c = 0) where the inside touches the box's walls: the surface is not closed there."""
-    if _touches_the_walls(phi):
+    alone (c = 0) where the inside touches the box's walls: the surface is not closed there. The
+    surfaces are meshed on the box two cells around the inside only (both fields have the same
+    sign at every cell, and marching cubes on a sub-box gives the full grid's surface to
+    round-off, :mod:`vesiflow.numerics.mesh`)."""
+    if _touches_the_walls(phi) or not (phi < 0).any():
         return new, 0.0
+    lo, hi = _box_slices(phi < 0, 2)
+    box = tuple(slice(a, b) for a, b in zip(lo, hi))
+    h = np.asarray(grid.spacing)
+    lower = np.asarray(grid.lower) + np.asarray(lo) * h
+    sub = Grid(tuple(b - a for a, b in zip(lo, hi)), lower=tuple(lower),
+               upper=tuple(lower + (np.asarray(hi) - np.asarray(lo)) * h))
     with np.errstate(under="ignore"):          # the mesh is built in single precision
-        _, target = mesh.area_volume(phi, grid)
+        _, target = mesh.area_volume(phi[box], sub)
         c = 0.0
         for _ in range(2):
-            area, vol = mesh.area_volume(new - c, grid)
+            area, vol = mesh.area_volume(new[box] - c, sub)
             if area <= 0.0:
                 return new, 0.0
             c += (target - vol) / area
@@ -376,10 +416,10 @@ def redistance(phi: np.ndarray, grid: Grid, r0: np.ndarray | None = None, *, ban
         raise ValueError(f"ramp_cells must be > 0, got {ramp_cells!r}")
     if not 0.0 < medial_angle < 180.0:
         raise ValueError(f"medial_angle must be in (0, 180) degrees, got {medial_angle!r}")
-    d, idx, points, coef, residual, fallbacks = _closest(phi, grid, band_cells, _MAX_ITERATIONS)
+    d, idx, _, grad, residual, fallbacks = _closest(phi, grid, band_cells, _MAX_ITERATIONS)
     kept = 0.0
     if keep_thin and idx is not None:
-        medial = medial_cells(phi.shape, idx, points, coef, np.abs(d) / grid.dx, medial_angle)
+        medial = medial_cells(phi.shape, idx, grad, np.abs(d) / grid.dx, medial_angle)
         k = keep_weight(medial, keep_cells, ramp_cells)
         if k.any():
             d = np.clip(d + k * (phi - d), -band_cells * grid.dx, band_cells * grid.dx)
