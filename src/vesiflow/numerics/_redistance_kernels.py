@@ -7,7 +7,7 @@ min ½|y − x|² subject to f(y) = 0,
 
     y − x + λ ∇f(y) = 0,   f(y) = 0,
 
-with the spline's exact gradient and Hessian (:func:`_spline`), started from two projections
+with the spline's exact gradient and Hessian (:func:`_spline`), started from one projection
 y ← y − f ∇f/|∇f|²; a Newton step is shortened to at most ``MAX_STEP`` cells. A cell whose Newton
 iteration does not converge (a point near the medial axis, where I + λ∇²f is singular) falls back
 to the damped iteration of Chopp (2001) (:func:`_chopp`). Coordinates are cell indices. The
@@ -25,9 +25,13 @@ from numba import njit, prange
 
 #: longest Newton step, in cells
 MAX_STEP = 0.5
-#: convergence: Newton step and |f|/|∇f| below this many cells. The iteration converges
-#: quadratically, so the point it stops at is off by about the square of its last step (≲ 1e-11
-#: cells); 1e-9 took one evaluation more per cell and moved the distances by ≤ 3e-13 cells
+#: convergence, either: the optimality residual |y − x + λ∇f(y)| and |f|/|∇f| below
+#: ``RESIDUAL_TOL`` cells at the current point (checked before a Newton step is solved) ...
+RESIDUAL_TOL = 1e-10
+#: ... or the Newton step and |f|/|∇f| below ``TOL`` cells after it (the iteration converges
+#: quadratically: the point is then off by about the square of that step). Measured on a 64³ run's
+#: φ: 4.1 spline evaluations per cell against 5.0 with two projections and only the step test
+#: at 1e-9, the distances moved by ≤ 1e-8 cells
 TOL = 1e-6
 
 
@@ -184,13 +188,12 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
     A = lin[:, :4]
     r = lin[:, 4]
     d = lin[:, 5]
-    for _ in range(2):                                   # two projections onto f = 0
-        _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)
-        g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
-        if g2 < 1e-30:
-            return False
-        for a in range(3):
-            y[a] -= buf[0] * buf[1 + a] / g2
+    _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)      # one projection onto f = 0
+    g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
+    if g2 < 1e-30:
+        return False
+    for a in range(3):
+        y[a] -= buf[0] * buf[1 + a] / g2
     _spline(coef, y[0], y[1], y[2], buf, ws, kk, True)
     g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
     lam = ((x0 - y[0]) * buf[1] + (x1 - y[1]) * buf[2] + (x2 - y[2]) * buf[3]) / g2
@@ -200,6 +203,9 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
         r[1] = -(y[1] - x1 + lam * g[1])
         r[2] = -(y[2] - x2 + lam * g[2])
         r[3] = -buf[0]
+        if (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] < RESIDUAL_TOL * RESIDUAL_TOL
+                and abs(buf[0]) < RESIDUAL_TOL * np.sqrt(g2)):
+            return True
         A[0, 0] = 1.0 + lam * buf[4]; A[1, 1] = 1.0 + lam * buf[5]; A[2, 2] = 1.0 + lam * buf[6]
         A[0, 1] = A[1, 0] = lam * buf[7]
         A[0, 2] = A[2, 0] = lam * buf[8]
@@ -215,8 +221,8 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
             y[a] += scale * d[a]
         lam += scale * d[3]
         _spline(coef, y[0], y[1], y[2], buf, ws, kk, True)
-        gn = np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3])
-        if scale == 1.0 and size < TOL and abs(buf[0]) < TOL * gn:
+        g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
+        if scale == 1.0 and size < TOL and abs(buf[0]) < TOL * np.sqrt(g2):
             return True
     return False
 

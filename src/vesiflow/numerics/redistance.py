@@ -103,6 +103,10 @@ RAMP_CELLS = 4.0
 #: ... counting only kinks shallower than this many cells (the delta band's 1.5 cells and the
 #: 2-cell reach of the bending force's stencils, H and its Laplace-Beltrami, with half a cell)
 MEDIAL_DEPTH_CELLS = 4.0
+#: a kink counts as deeper than ``MEDIAL_DEPTH_CELLS`` from this many cells below it: the
+#: closest points converge to ~1e-10 cells, so the mid-plane of a sheet exactly 8 cells thick
+#: (4 cells deep) is not flagged by round-off
+_DEPTH_SLACK = 1e-6
 #: the delta band on which ``Redistanced.kept`` is reported (cells)
 ZERO_BAND_CELLS = 1.5
 
@@ -218,7 +222,7 @@ def medial_cells(shape: tuple, idx: tuple, grad: np.ndarray, depth: np.ndarray,
         return flagged
     normal = np.full((3,) + tuple(shape), np.nan)
     normal[(slice(None),) + idx] = grad / np.maximum(np.sqrt(np.einsum("im,im->m", grad, grad)), 1e-30)
-    normal[:, depth >= depth_cells] = np.nan
+    normal[:, depth >= depth_cells - _DEPTH_SLACK] = np.nan
     cos_max = np.cos(np.radians(angle_deg))
     for a in range(3):
         lo = [slice(None)] * 4
