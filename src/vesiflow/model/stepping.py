@@ -966,12 +966,12 @@ class Stepper:
     def apply_spread(self, phi: np.ndarray, r0: np.ndarray | None, extras: dict) -> tuple:
         """``(φ + Δφ, r0 · |∇(φ + Δφ)|/|∇φ|, extras)`` with one increment Δφ of
         :meth:`spread_redistancing` (the stretch kept pointwise, as by a redistancing) and
-        ``redistance_left`` − 1 (the increment dropped at 0). ``phi`` and ``r0`` are this step's
-        new arrays and are updated in place."""
-        before = phi.copy() if r0 is not None else None
-        phi += extras["redistance_dphi"]
+        ``redistance_left`` − 1 (the increment dropped at 0). ``r0`` is this step's new array and
+        is updated in place."""
+        new = phi + extras["redistance_dphi"]
         if r0 is not None:
-            r0 *= redistance.stretch_factor(before, phi, self.grid)
+            redistance.carry_stretch(phi, new, r0, self.grid)
+        phi = new
         left = int(extras["redistance_left"]) - 1
         extras = {**extras, "redistance_left": left}
         if left == 0:

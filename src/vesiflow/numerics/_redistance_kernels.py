@@ -13,8 +13,8 @@ iteration does not converge (a point near the medial axis, where I + λ∇²f is
 to the damped iteration of Chopp (2001) (:func:`_chopp`). Coordinates are cell indices. The
 projections and the fallback evaluate only the value and gradient (``second=False``).
 
-:func:`stretch_factor`: the r0 factor |∇φ̃|/|∇φ| of
-:func:`vesiflow.numerics.redistance.stretch_factor` in one pass, with the gradients computed only
+:func:`scale_by_stretch`: the r0 factor |∇φ̃|/|∇φ| of
+:func:`vesiflow.numerics.redistance.stretch_factor` applied in one pass, with the gradients computed only
 where it is applied (a spread redistancing applies it at every step).
 """
 
@@ -311,17 +311,15 @@ def _norm(f, i, j, k, nx, ny, nz, hx, hy, hz):
 
 
 @njit(cache=True)
-def stretch_factor(old, new, hx, hy, hz, limit):
-    """|∇new|/|∇old| where |new| < ``limit`` and |∇old| > 1e-12, 1 elsewhere (array of the
-    fields' shape; gradients by the centred stencil of :mod:`vesiflow.numerics._stencils`,
-    computed only where the factor is)."""
+def scale_by_stretch(old, new, hx, hy, hz, limit, out):
+    """``out`` *= |∇new|/|∇old| where |new| < ``limit`` and |∇old| > 1e-12 (in place; arrays of
+    one shape; gradients by the centred stencil of :mod:`vesiflow.numerics._stencils`, computed
+    only there)."""
     nx, ny, nz = old.shape
-    out = np.ones(old.shape)
     for i in range(nx):
         for j in range(ny):
             for k in range(nz):
                 if abs(new[i, j, k]) < limit:
                     n_old = _norm(old, i, j, k, nx, ny, nz, hx, hy, hz)
                     if n_old > 1e-12:
-                        out[i, j, k] = _norm(new, i, j, k, nx, ny, nz, hx, hy, hz) / n_old
-    return out
+                        out[i, j, k] *= _norm(new, i, j, k, nx, ny, nz, hx, hy, hz) / n_old

@@ -85,7 +85,7 @@ from scipy import ndimage
 from vesiflow.grid import Grid
 from vesiflow.numerics import _redistance_kernels, _stencils, mesh, regularization
 
-__all__ = ["Redistanced", "band_distortion", "keep_weight", "medial_cells", "redistance", "signed_distance",
+__all__ = ["Redistanced", "band_distortion", "carry_stretch", "keep_weight", "medial_cells", "redistance", "signed_distance",
            "spline_coefficients", "stretch_factor", "zero_set_shift"]
 
 _SPLINE_ORDER = 5
@@ -275,18 +275,28 @@ def band_distortion(phi: np.ndarray, grid: Grid, band_cells: float = ZERO_BAND_C
 def stretch_factor(phi: np.ndarray, phi_new: np.ndarray, grid: Grid, stretch_cells: float = 6.0) -> np.ndarray:
     """|∇φ̃|/|∇φ| where |φ̃| < ``stretch_cells`` Δx, 1 elsewhere (shape ``grid.shape``): the
     factor that keeps the stretch |∇φ|/r0 pointwise when φ → φ̃ (module docstring). |∇φ| by the
-    forces' centred stencil (to the bit); where it vanishes the factor is 1. One Numba pass that
-    computes the gradients only where the factor is (it runs at every step of a spread
-    redistancing)."""
+    forces' centred stencil (to the bit); where it vanishes the factor is 1."""
+    return carry_stretch(phi, phi_new, np.ones(grid.shape), grid, stretch_cells)
+
+
+def carry_stretch(phi: np.ndarray, phi_new: np.ndarray, r0: np.ndarray, grid: Grid,
+                  stretch_cells: float = 6.0) -> np.ndarray:
+    """``r0`` multiplied in place by :func:`stretch_factor` (and returned): one Numba pass that
+    computes the gradients only where the factor is applied (a spread redistancing applies it at
+    every step). ``r0``: float64, C-contiguous, shape ``grid.shape``."""
     phi = np.ascontiguousarray(phi, dtype=np.float64)
     phi_new = np.ascontiguousarray(phi_new, dtype=np.float64)
-    if phi.shape != tuple(grid.shape) or phi_new.shape != tuple(grid.shape):
-        raise ValueError(f"phi and phi_new must have the grid's shape {tuple(grid.shape)}, "
-                         f"got {phi.shape} and {phi_new.shape}")
-    if min(grid.shape) < 3:
-        raise ValueError(f"stretch_factor needs at least 3 cells per axis, got {tuple(grid.shape)}")
+    shape = tuple(grid.shape)
+    if phi.shape != shape or phi_new.shape != shape or r0.shape != shape:
+        raise ValueError(f"phi, phi_new and r0 must have the grid's shape {shape}, "
+                         f"got {phi.shape}, {phi_new.shape} and {r0.shape}")
+    if r0.dtype != np.float64 or not r0.flags.c_contiguous:
+        raise ValueError("r0 must be a C-contiguous float64 array (it is scaled in place)")
+    if min(shape) < 3:
+        raise ValueError(f"the r0 factor needs at least 3 cells per axis, got {shape}")
     hx, hy, hz = (float(h) for h in grid.spacing)
-    return _redistance_kernels.stretch_factor(phi, phi_new, hx, hy, hz, float(stretch_cells) * grid.dx)
+    _redistance_kernels.scale_by_stretch(phi, phi_new, hx, hy, hz, float(stretch_cells) * grid.dx, r0)
+    return r0
 
 
 def zero_set_shift(phi: np.ndarray, phi_new: np.ndarray, grid: Grid) -> tuple[float, float]:
@@ -436,6 +446,6 @@ def redistance(phi: np.ndarray, grid: Grid, r0: np.ndarray | None = None, *, ban
         r0 = np.asarray(r0, dtype=np.float64)
         if r0.shape != phi.shape:
             raise ValueError(f"r0 must have the grid's shape {tuple(grid.shape)}, got {r0.shape}")
-        new_r0 = r0 * stretch_factor(phi, d, grid, stretch_cells)
+        new_r0 = carry_stretch(phi, d, r0.copy(), grid, stretch_cells)
     shift_max, shift_rms = zero_set_shift(phi, d, grid)
     return Redistanced(d, new_r0, shift_max, shift_rms, residual, fallbacks, kept, volume_shift)
