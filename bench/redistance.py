@@ -7,7 +7,12 @@ of the default sweep's model (κ = 1e6, gain 100) on the same ellipsoid: the rat
 steps one redistancing costs. Also printed: the cells computed, the zero-set shift (cells), the
 Newton fallbacks. The machine's load changes both timings alike (same process, alternated).
 
-Usage: ``python bench/redistance.py [--ns 32 64] [--repeat 3] [--steps 10]``.
+Also timed: one increment of a spread redistancing (``redistance_spread``: φ + Δφ with the
+stretch carried into r0 by ``redistance.carry_stretch``, what every step of the spread adds).
+Threads (``--threads``, default 1 as the sweep runs): Numba's and FFTW's; with one thread the
+clock is the process's CPU time, else wall time.
+
+Usage: ``python bench/redistance.py [--ns 32 64] [--repeat 3] [--steps 10] [--threads 1]``.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import time
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from vesiflow.grid import Grid  # noqa: E402
@@ -40,20 +46,25 @@ def main(argv=None):
     ap.add_argument("--ns", type=int, nargs="+", default=[32, 64])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
-    print("| N | shape | cells computed | redistance s (median) | step s (median) | ratio | shift max (cells) | fallbacks |")
-    print("|---|---|---|---|---|---|---|---|")
+    numba.set_num_threads(min(a.threads, numba.config.NUMBA_NUM_THREADS))
+    clock = time.process_time if a.threads == 1 else time.perf_counter
+    print(f"threads {a.threads}, {'CPU' if a.threads == 1 else 'wall'} time, load average {os.getloadavg()[0]:.2f}")
+    print("| N | shape | cells computed | redistance s (median) | spread increment ms | step s (median) | ratio | "
+          "shift max (cells) | fallbacks |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for n in a.ns:
         grid = Grid(n)
         params = Params(time_stepping="stabilised", area_constraint=1e6)
-        stepper = stepping.Stepper(grid, params, threads=1)
+        stepper = stepping.Stepper(grid, params, threads=a.threads)
         state = stepper.initial_state(shapes.ellipsoid(grid, 0.35, 0.35, 0.1))
         state = stepper.step(state, stepper.stable_dt(state))        # warm-up (compilation)
         steps = []
         for _ in range(a.steps):
-            t0 = time.perf_counter()
+            t0 = clock()
             state = stepper.step(state, stepper.stable_dt(state))
-            steps.append(time.perf_counter() - t0)
+            steps.append(clock() - t0)
         step = float(np.median(steps))
         for kind in ("ellipsoid", "sphere"):
             phi = _distorted(grid, kind)
@@ -62,11 +73,23 @@ def main(argv=None):
             cells = int(np.count_nonzero(redistance._near_cells(phi, 9.0)))
             times = []
             for _ in range(a.repeat):
-                t0 = time.perf_counter()
+                t0 = clock()
                 out = redistance.redistance(phi, grid, r0)
-                times.append(time.perf_counter() - t0)
+                times.append(clock() - t0)
             t = float(np.median(times))
-            print(f"| {n} | {kind} | {cells} | {t:.3f} | {step:.3f} | {t / step:.1f} | {out.shift_max:.4f} | "
+            dphi = (out.phi - phi) / 25
+            incs = []
+            for _ in range(10 * a.repeat):
+                r = r0.copy()
+                t0 = clock()
+                new = phi + dphi
+                if hasattr(redistance, "carry_stretch"):
+                    redistance.carry_stretch(phi, new, r, grid)
+                else:                                # an older tree (PYTHONPATH): its increment
+                    r *= redistance.stretch_factor(phi, new, grid)
+                incs.append(clock() - t0)
+            inc = 1e3 * float(np.median(incs))
+            print(f"| {n} | {kind} | {cells} | {t:.3f} | {inc:.2f} | {step:.3f} | {t / step:.1f} | {out.shift_max:.4f} | "
                   f"{out.fallbacks} |", flush=True)
 
 
