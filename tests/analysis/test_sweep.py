@@ -175,6 +175,8 @@ def test_sweep_says_whether_its_time_axis_is_physical(summaries, tmp_path, monke
     assert list(sweep.time_axis.values) == [r.attrs["time_axis"] for r in runs] == ["physical", "physical"]
     np.testing.assert_array_equal(sweep.time_shape_mobility, [r.attrs["time_shape_mobility"] for r in runs])
     np.testing.assert_array_equal(sweep.time_dt_shape_rate, [r.attrs["time_dt_shape_rate"] for r in runs])
+    np.testing.assert_array_equal(sweep.time_selective_slowdown, [r.attrs["time_selective_slowdown"] for r in runs])
+    assert sweep.time_selective_slowdown.values.tolist() == [1.0, 1.0]            # explicit steps
     assert sweep.time.attrs["comment"] == "physical time for every case"
     # one case whose run says its time is not physical (as a stabilised run's does)
     slow = "not physical: the shape relaxes about 4.3x slower than the explicit scheme's (estimated)"

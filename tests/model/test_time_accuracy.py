@@ -230,27 +230,46 @@ def test_shape_mobility_model():
         prev = {"iso": np.array(m_i), "sel": np.array(m_s)}
 
 
-def test_time_axis_of_the_selective_symbol_follows_the_measured_cut():
-    """At 64³ the sheet model (shape_mobility) gives 0.83 for the selective symbol at the step of
-    time_accuracy 0.05 on R = 0.2, where the measured near-sphere rate is 0.970 of the explicit
-    one (docs/validation.md): time_axis follows the cut k_b·R (3.74 there, whatever R under that
-    bound) and stays "not physical" at 500× the explicit step (k_b R 2.56, measured 0.750) and
-    for the isotropic symbol (measured 0.565 at the same step)."""
+def test_time_axis_of_the_selective_symbol_follows_the_measured_slowdown():
+    """The selective symbol's slowdown of the near-sphere, measured at 64³ against the
+    redistanced explicit scheme (docs/validation.md, "Time accuracy", sessions 9 and 14), and
+    what the runs make of it:
+
+    - the model 1 + SELECTIVE_SLOWDOWN dt² R³ reproduces the measured rates from 0.63 to 0.97
+      within 0.04 (R = 0.2 at 161× and 500× the explicit step; R = 0.35 at 160×, 200×, 300×);
+    - the step of time_accuracy 0.05 is capped where that slowdown reaches 1.05: not for
+      R = 0.2 (dt · rate binds, 161×: physical), but for R = 0.35 at 84× instead of the 860× of
+      dt · rate alone, at which the near-sphere ran at 0.286 of the explicit rate: that step reads
+      "not physical", the capped one "physical";
+    - the cut k_b·R is the same (3.74) at both R's uncapped steps, so it cannot tell them apart;
+    - the isotropic symbol at the same step is not physical (sheet model; measured 0.565)."""
     import math
 
     g = Grid(64)
-    sel = Params(time_stepping="stabilised", stabiliser_symbol="selective", time_accuracy=0.05)
-    iso = Params(time_stepping="stabilised", time_accuracy=0.05)
+    sel = Params(time_stepping="stabilised", stabiliser_symbol="selective", time_accuracy=0.05, dt_gain=1000)
+    iso = Params(time_stepping="stabilised", time_accuracy=0.05, dt_gain=1000)
+    dt_e = stepping.Stepper(g, Params()).dt_bound()
+    for radius, gain, measured in ((0.2, 161, 0.970), (0.2, 500, 0.750), (0.35, 160, 0.832),
+                                   (0.35, 200, 0.771), (0.35, 300, 0.629)):
+        assert 1 / stepping.selective_slowdown(sel, gain * dt_e, radius) == pytest.approx(measured, abs=0.04)
+    gains = {}
     for radius in (0.2, 0.35):
         area = 4 * math.pi * radius ** 2
-        dt = 0.05 / stepping.shape_rate(sel, area)
-        assert stepping.shape_cut(sel, dt, radius) == pytest.approx(3.74, abs=0.01)
+        uncapped = 0.05 / stepping.shape_rate(sel, area)
+        assert stepping.shape_cut(sel, uncapped, radius) == pytest.approx(3.74, abs=0.01)
+        dt = sel.dt_safety * min(stepping.time_step_limits(g, sel, area=area).values())
+        gains[radius] = (uncapped / dt_e, dt / dt_e)
         a = stepping.time_scale_attrs(sel, g, area, dt)
-        assert a["time_axis"] == "physical" and a["time_shape_cut"] == pytest.approx(3.74, abs=0.01)
+        assert a["time_axis"] == "physical" and a["time_selective_slowdown"] <= 1.05 + 1e-12
         assert stepping.time_scale_attrs(iso, g, area, dt)["time_axis"].startswith("not physical")
-    assert stepping.shape_mobility(sel, g, 0.05 / stepping.shape_rate(sel, 4 * math.pi * 0.04), 0.2) < 0.9
-    dt_e = stepping.Stepper(g, Params()).dt_bound()
+    assert gains[0.2][1] == pytest.approx(gains[0.2][0]) == pytest.approx(161, abs=1)
+    assert gains[0.35][0] == pytest.approx(860, abs=2) and gains[0.35][1] == pytest.approx(84.4, abs=0.5)
+    area35 = 4 * math.pi * 0.35 ** 2
+    big = stepping.time_scale_attrs(sel, g, area35, 860 * dt_e)
+    assert big["time_axis"].startswith("not physical") and big["time_selective_slowdown"] > 3
     a500 = stepping.time_scale_attrs(sel, g, 4 * math.pi * 0.04, 500 * dt_e)
-    assert a500["time_shape_cut"] == pytest.approx(2.56, abs=0.02) and a500["time_axis"].startswith("not physical")
+    assert a500["time_axis"].startswith("not physical")
+    assert stepping.selective_slowdown(Params(), 1e-5, 0.2) == 1.0
+    assert math.isnan(stepping.selective_slowdown(iso, 1e-5, 0.2))
     assert stepping.shape_cut(Params(), 1e-6, 0.2) == math.inf
     assert stepping.shape_cut(iso, 1e-5, 0.2) == 0.0

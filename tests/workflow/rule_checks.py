@@ -167,8 +167,12 @@ def _short(value, n=200) -> str:
 
 
 def _same_attr(x, y) -> bool:
+    """Equal attributes, a NaN equal to a NaN (an attribute that is not defined for a run's
+    scheme, e.g. ``time_selective_slowdown`` of the isotropic symbol)."""
     if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
-        return np.array_equal(np.asarray(x), np.asarray(y))
+        return np.array_equal(np.asarray(x), np.asarray(y), equal_nan=np.asarray(x).dtype.kind == "f")
+    if isinstance(x, float) and isinstance(y, float) and np.isnan(x) and np.isnan(y):
+        return True
     return x == y
 
 

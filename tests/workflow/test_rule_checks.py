@@ -66,6 +66,17 @@ def test_a_change_is_found_and_named(tmp_path, rng, change, needle):
     assert any(needle in p for p in problems), problems
 
 
+def test_a_nan_attribute_equals_a_nan_and_not_a_number(tmp_path, rng):
+    """An attribute undefined for a run's scheme is NaN in both files: no difference; a NaN
+    against a number is one."""
+    ds = _dataset(rng)
+    ds.attrs["time_selective_slowdown"] = float("nan")
+    assert _compare(tmp_path, ds, ds.copy(deep=True)) == []
+    other = ds.copy(deep=True)
+    other.attrs["time_selective_slowdown"] = 1.0
+    assert any("global attribute 'time_selective_slowdown'" in p for p in _compare(tmp_path, ds, other))
+
+
 def test_dtype_change_is_found(tmp_path, rng):
     ds = _dataset(rng)
     other = ds.copy(deep=True)

@@ -77,8 +77,10 @@ dt_stretching/dt``, :func:`stabiliser_cut`), the isotropic symbol less a constan
 membrane mode's velocity field is not at one wavenumber, though: the force spread over the δ_ε
 band drives volume modes up to the grid scale, and damping those still slows the shape
 (``bench/relaxation_rate.py``; docs/validation.md). ``time_accuracy`` bounds the step by
-``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`, the quasi-sphere's l = 2 rate), and
-every run records :func:`time_scale_attrs`.
+``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`, the quasi-sphere's l = 2 rate) and,
+for the selective symbol, by the step at which its measured slowdown of the shape
+(:func:`selective_slowdown`: at fixed dt a larger shape is slowed more) reaches
+``1 + time_accuracy``; every run records :func:`time_scale_attrs`.
 
 ``semi_implicit`` (stabilised only): instead of the s5 volume term, the bending force is
 evaluated on the prediction φ̃ = G φⁿ of :mod:`vesiflow.numerics.semi_implicit` (after Cottet &
@@ -190,18 +192,24 @@ def shape_rate(params: Params, area: float) -> float:
 
 
 #: ``time_axis`` of :func:`time_scale_attrs` reads "physical" when ``dt · shape_rate`` is below
-#: :data:`PHYSICAL_DT_RATE` and either the estimated shape-mode mobility (:func:`shape_mobility`)
-#: is above :data:`PHYSICAL_MOBILITY` (issue 18's 5 % on the rate) or, for the selective symbol,
-#: the bending cut relative to the shape scale (:func:`shape_cut`) is at least
-#: :data:`PHYSICAL_SHAPE_CUT`
+#: :data:`PHYSICAL_DT_RATE` and the shape's rate is within :data:`PHYSICAL_MOBILITY` of the
+#: explicit scheme's (issue 18's 5 %): by the measured :func:`selective_slowdown` for the
+#: selective symbol, by the sheet model :func:`shape_mobility` for the isotropic one
 PHYSICAL_MOBILITY = 0.95
 PHYSICAL_DT_RATE = 0.1
-#: k_b·R of the selective symbol at which the measured near-sphere relaxation rate is within 5 %
-#: of the redistanced explicit scheme's: 0.970 (64³, R = 0.2, 161× the explicit step, k_b R = 3.74)
-#: where the sheet model of :func:`shape_mobility` gives 0.83, and at 2.56 (500×) 0.750
-#: (docs/validation.md, "Time accuracy", sessions 9 and 13). Under ``time_accuracy: 0.05`` k_b R
-#: is 3.74 whatever R (dt ∝ R³).
-PHYSICAL_SHAPE_CUT = 3.7
+#: The selective symbol's slowdown of the shape, measured: the near-sphere of radius R relaxes
+#: at 1/(1 + SELECTIVE_SLOWDOWN · dt² · R³) of the rate of the redistanced explicit scheme
+#: (:func:`selective_slowdown`). Fitted at 64³ with the paper's Wc = 0.3 (``bench/relaxation_rate.py``,
+#: docs/validation.md "Time accuracy", sessions 9 and 14) on the measured rates: R = 0.2 at
+#: dt = 4.6e-5 (161× the explicit step) 0.970 and at 1.43e-4 (500×) 0.750; R = 0.35 at 100×,
+#: 160×, 200×, 300×, 860× 0.966, 0.832, 0.771, 0.629, 0.286. The fit holds within ±12 % of
+#: the slowdown 1/rate − 1 from 0.03 to 0.6; at 100× and 860× (R = 0.35) the model gives twice
+#: the measured slowdown. At fixed dt the larger shape is slowed more: the k_b cut of the symbol
+#: (:func:`shape_cut`) alone does not decide it (k_b R = 3.74 for both R at their steps of
+#: ``time_accuracy: 0.05`` without this bound, yet R = 0.35 ran at 0.286). The grid dependence
+#: is not measured: the model assumes none at fixed dt (at 32³ the near-sphere of R = 0.2 is
+#: 8 % slow at any gain from 5 to 20, the under-resolved floor of that grid, which this leaves out).
+SELECTIVE_SLOWDOWN = 2.0e9
 
 
 def shape_mobility(params: Params, grid: Grid, dt: float, radius: float) -> float:
@@ -236,6 +244,25 @@ def shape_cut(params: Params, dt: float, radius: float) -> float:
     return (cb / dt) ** (1.0 / 3.0) * radius
 
 
+def selective_slowdown(params: Params, dt: float, radius: float) -> float:
+    """The measured slowdown of the shape mode of radius ``radius`` by the selective symbol at
+    the step ``dt``: ``1 + SELECTIVE_SLOWDOWN · dt² · R³`` (:data:`SELECTIVE_SLOWDOWN`); 1 for
+    the explicit scheme, ``nan`` for the isotropic symbol (not measured in this form: see
+    :func:`shape_mobility`)."""
+    if params.time_stepping != "stabilised" or dt <= 0:
+        return 1.0
+    if params.stabiliser_symbol != "selective":
+        return math.nan
+    return 1.0 + SELECTIVE_SLOWDOWN * dt * dt * radius ** 3
+
+
+def selective_accurate_dt(params: Params, radius: float, tolerance: float) -> float:
+    """The largest step at which :func:`selective_slowdown` stays within ``1 + tolerance``:
+    ``√(tolerance / (SELECTIVE_SLOWDOWN R³))`` (5.6e-5 for R = 0.2, 2.4e-5 for R = 0.35 at
+    tolerance 0.05)."""
+    return math.sqrt(tolerance / (SELECTIVE_SLOWDOWN * radius ** 3))
+
+
 def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict:
     """What the time stepping does to the time scales of a run with membrane ``area`` and
     (median) step ``dt``, as run attributes: the estimated shape-scale rate
@@ -243,23 +270,27 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict
     by about ``dt r / 2``), the stabiliser's slowdown factor at k = 1/R
     (:func:`stabiliser_slowdown`), the estimated mobility of the shape mode
     (:func:`shape_mobility`), the selective cut in shape units (:func:`shape_cut`), the
-    ``time_accuracy`` the step was chosen for, and ``time_axis``: "physical" under the criterion
-    of :data:`PHYSICAL_DT_RATE` (the sheet model, or the measured cut of the selective symbol),
-    otherwise a sentence saying it is not."""
+    selective symbol's measured slowdown (:func:`selective_slowdown`), the ``time_accuracy`` the
+    step was chosen for, and ``time_axis``: "physical" when ``dt · rate`` is within
+    :data:`PHYSICAL_DT_RATE` and the shape's rate within :data:`PHYSICAL_MOBILITY` of the
+    explicit scheme's (the measured slowdown for the selective symbol, the sheet model
+    otherwise), else a sentence saying it is not."""
     rate = shape_rate(params, area)
     radius = math.sqrt(area / (4.0 * math.pi))
     slow = stabiliser_slowdown(params, dt, 1.0 / radius) if dt > 0 else 1.0
     mob = shape_mobility(params, grid, dt, radius)
     cut = shape_cut(params, dt, radius)
+    sel = selective_slowdown(params, dt, radius)
     x = dt * rate
-    if x <= PHYSICAL_DT_RATE and (mob >= PHYSICAL_MOBILITY or cut >= PHYSICAL_SHAPE_CUT):   # (cut 0: isotropic)
+    measured = sel if not math.isnan(sel) else 1.0 / mob
+    if x <= PHYSICAL_DT_RATE and 1.0 / measured >= PHYSICAL_MOBILITY:
         axis = "physical"
     else:
-        axis = (f"not physical: the shape relaxes about {1 / mob:.3g}x slower than the explicit scheme's "
-                f"(estimated), dt*rate {x:.3g}; equilibria only")
+        axis = (f"not physical: the shape relaxes about {measured:.3g}x slower than the explicit scheme's "
+                f"({'measured model' if not math.isnan(sel) else 'estimated'}), dt*rate {x:.3g}; equilibria only")
     return {"time_shape_rate": rate, "time_shape_radius": radius, "time_dt_median": dt,
             "time_dt_shape_rate": x, "time_shape_slowdown": slow, "time_shape_mobility": mob,
-            "time_shape_cut": cut,
+            "time_shape_cut": cut, "time_selective_slowdown": sel,
             "time_accuracy": "none" if params.time_accuracy is None else params.time_accuracy,
             "time_bending_force": ("semi-implicit: on the predicted level set (vesiflow.numerics.semi_implicit)"
                                    if params.semi_implicit else "explicit"),
@@ -274,11 +305,17 @@ def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: f
     (the stabiliser lifts both membrane limits, see :func:`stabiliser_coefficients`).
     With ``params.time_accuracy`` set and the membrane ``area`` given, also ``"accuracy"``:
     ``time_accuracy / (dt_safety · shape_rate)``, so that the step taken satisfies
-    ``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`).
+    ``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`), and for the selective symbol at
+    most the step whose measured slowdown of the shape is ``1 + time_accuracy``
+    (:func:`selective_accurate_dt`, of the radius √(area/4π); it binds from R ≈ 0.21).
     """
     extra = {}
     if params.time_accuracy is not None and area is not None:
-        extra["accuracy"] = params.time_accuracy / (params.dt_safety * shape_rate(params, area))
+        dt_acc = params.time_accuracy / shape_rate(params, area)
+        if params.time_stepping == "stabilised" and params.stabiliser_symbol == "selective":
+            radius = math.sqrt(area / (4.0 * math.pi))
+            dt_acc = min(dt_acc, selective_accurate_dt(params, radius, params.time_accuracy))
+        extra["accuracy"] = dt_acc / params.dt_safety
     h = grid.dx
     bending = C_BENDING * h ** 3 * params.Wc / params.alpha
     cfl = params.cfl * h / max_speed if max_speed > 0 else math.inf
