@@ -233,15 +233,14 @@ def test_shape_mobility_model():
 def test_time_axis_of_the_selective_symbol_follows_the_measured_slowdown():
     """The selective symbol's slowdown of the near-sphere, measured at 64³ against the
     redistanced explicit scheme (docs/validation.md, "Time accuracy", sessions 9 and 14), and
-    what the runs make of it:
+    what the runs' time_axis makes of it:
 
     - the model 1 + SELECTIVE_SLOWDOWN dt² R³ reproduces the measured rates from 0.63 to 0.97
       within 0.04 (R = 0.2 at 161× and 500× the explicit step; R = 0.35 at 160×, 200×, 300×);
-    - the step of time_accuracy 0.05 is capped where that slowdown reaches 1.05: not for
-      R = 0.2 (dt · rate binds, 161×: physical), but for R = 0.35 at 84× instead of the 860× of
-      dt · rate alone, at which the near-sphere ran at 0.286 of the explicit rate: that step reads
-      "not physical", the capped one "physical";
-    - the cut k_b·R is the same (3.74) at both R's uncapped steps, so it cannot tell them apart;
+    - at the step of time_accuracy 0.05, R = 0.2 (161×, measured 0.970) is physical and R = 0.35
+      (860×, measured 0.286) is not, though the cut k_b·R is 3.74 at both (session 13's
+      criterion, which called both physical);
+    - R = 0.35 at 84× (the model's 5 %) would be physical; R = 0.2 at 500× is not;
     - the isotropic symbol at the same step is not physical (sheet model; measured 0.565)."""
     import math
 
@@ -252,23 +251,21 @@ def test_time_axis_of_the_selective_symbol_follows_the_measured_slowdown():
     for radius, gain, measured in ((0.2, 161, 0.970), (0.2, 500, 0.750), (0.35, 160, 0.832),
                                    (0.35, 200, 0.771), (0.35, 300, 0.629)):
         assert 1 / stepping.selective_slowdown(sel, gain * dt_e, radius) == pytest.approx(measured, abs=0.04)
-    gains = {}
+    axes = {}
     for radius in (0.2, 0.35):
         area = 4 * math.pi * radius ** 2
-        uncapped = 0.05 / stepping.shape_rate(sel, area)
-        assert stepping.shape_cut(sel, uncapped, radius) == pytest.approx(3.74, abs=0.01)
         dt = sel.dt_safety * min(stepping.time_step_limits(g, sel, area=area).values())
-        gains[radius] = (uncapped / dt_e, dt / dt_e)
+        assert dt * stepping.shape_rate(sel, area) == pytest.approx(0.05)
+        assert stepping.shape_cut(sel, dt, radius) == pytest.approx(3.74, abs=0.01)
         a = stepping.time_scale_attrs(sel, g, area, dt)
-        assert a["time_axis"] == "physical" and a["time_selective_slowdown"] <= 1.05 + 1e-12
+        axes[radius] = (dt / dt_e, a["time_axis"], a["time_selective_slowdown"])
         assert stepping.time_scale_attrs(iso, g, area, dt)["time_axis"].startswith("not physical")
-    assert gains[0.2][1] == pytest.approx(gains[0.2][0]) == pytest.approx(161, abs=1)
-    assert gains[0.35][0] == pytest.approx(860, abs=2) and gains[0.35][1] == pytest.approx(84.4, abs=0.5)
+    assert axes[0.2][0] == pytest.approx(161, abs=1) and axes[0.2][1] == "physical" and axes[0.2][2] < 1.05
+    assert axes[0.35][0] == pytest.approx(860, abs=2) and axes[0.35][1].startswith("not physical")
+    assert axes[0.35][2] > 3 and "measured model" in axes[0.35][1]
     area35 = 4 * math.pi * 0.35 ** 2
-    big = stepping.time_scale_attrs(sel, g, area35, 860 * dt_e)
-    assert big["time_axis"].startswith("not physical") and big["time_selective_slowdown"] > 3
-    a500 = stepping.time_scale_attrs(sel, g, 4 * math.pi * 0.04, 500 * dt_e)
-    assert a500["time_axis"].startswith("not physical")
+    assert stepping.time_scale_attrs(sel, g, area35, 84 * dt_e)["time_axis"] == "physical"
+    assert stepping.time_scale_attrs(sel, g, 4 * math.pi * 0.04, 500 * dt_e)["time_axis"].startswith("not physical")
     assert stepping.selective_slowdown(Params(), 1e-5, 0.2) == 1.0
     assert math.isnan(stepping.selective_slowdown(iso, 1e-5, 0.2))
     assert stepping.shape_cut(Params(), 1e-6, 0.2) == math.inf

@@ -77,10 +77,10 @@ dt_stretching/dt``, :func:`stabiliser_cut`), the isotropic symbol less a constan
 membrane mode's velocity field is not at one wavenumber, though: the force spread over the δ_ε
 band drives volume modes up to the grid scale, and damping those still slows the shape
 (``bench/relaxation_rate.py``; docs/validation.md). ``time_accuracy`` bounds the step by
-``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`, the quasi-sphere's l = 2 rate) and,
-for the selective symbol, by the step at which its measured slowdown of the shape
-(:func:`selective_slowdown`: at fixed dt a larger shape is slowed more) reaches
-``1 + time_accuracy``; every run records :func:`time_scale_attrs`.
+``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`, the quasi-sphere's l = 2 rate), and
+every run records :func:`time_scale_attrs`, whose ``time_axis`` follows the selective symbol's
+measured slowdown of the shape (:func:`selective_slowdown`: at fixed dt a larger shape is slowed
+more, so under ``time_accuracy`` the shapes with R ≳ 0.21 are not in physical time).
 
 ``semi_implicit`` (stabilised only): instead of the s5 volume term, the bending force is
 evaluated on the prediction φ̃ = G φⁿ of :mod:`vesiflow.numerics.semi_implicit` (after Cottet &
@@ -256,13 +256,6 @@ def selective_slowdown(params: Params, dt: float, radius: float) -> float:
     return 1.0 + SELECTIVE_SLOWDOWN * dt * dt * radius ** 3
 
 
-def selective_accurate_dt(params: Params, radius: float, tolerance: float) -> float:
-    """The largest step at which :func:`selective_slowdown` stays within ``1 + tolerance``:
-    ``√(tolerance / (SELECTIVE_SLOWDOWN R³))`` (5.6e-5 for R = 0.2, 2.4e-5 for R = 0.35 at
-    tolerance 0.05)."""
-    return math.sqrt(tolerance / (SELECTIVE_SLOWDOWN * radius ** 3))
-
-
 def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict:
     """What the time stepping does to the time scales of a run with membrane ``area`` and
     (median) step ``dt``, as run attributes: the estimated shape-scale rate
@@ -305,17 +298,16 @@ def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: f
     (the stabiliser lifts both membrane limits, see :func:`stabiliser_coefficients`).
     With ``params.time_accuracy`` set and the membrane ``area`` given, also ``"accuracy"``:
     ``time_accuracy / (dt_safety · shape_rate)``, so that the step taken satisfies
-    ``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`), and for the selective symbol at
-    most the step whose measured slowdown of the shape is ``1 + time_accuracy``
-    (:func:`selective_accurate_dt`, of the radius √(area/4π); it binds from R ≈ 0.21).
+    ``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`). It does not bound the selective
+    symbol's own slowdown (:func:`selective_slowdown`), which grows with R at fixed dt: for
+    R ≳ 0.21 the step it chooses is not physical, and :func:`time_scale_attrs` says so. (Capping
+    the step there, at 84× the explicit one for R = 0.35 at 64³, made the sweep's discocyte
+    τ = 0.58 blow up at t = 0.032 and kept the large shapes' flow above the stationarity
+    threshold: docs/validation.md, "Time accuracy", session 14.)
     """
     extra = {}
     if params.time_accuracy is not None and area is not None:
-        dt_acc = params.time_accuracy / shape_rate(params, area)
-        if params.time_stepping == "stabilised" and params.stabiliser_symbol == "selective":
-            radius = math.sqrt(area / (4.0 * math.pi))
-            dt_acc = min(dt_acc, selective_accurate_dt(params, radius, params.time_accuracy))
-        extra["accuracy"] = dt_acc / params.dt_safety
+        extra["accuracy"] = params.time_accuracy / (params.dt_safety * shape_rate(params, area))
     h = grid.dx
     bending = C_BENDING * h ** 3 * params.Wc / params.alpha
     cfl = params.cfl * h / max_speed if max_speed > 0 else math.inf
