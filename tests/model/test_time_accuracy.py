@@ -262,7 +262,7 @@ def test_time_axis_of_the_selective_symbol_follows_the_measured_slowdown():
         assert stepping.time_scale_attrs(iso, g, area, dt)["time_axis"].startswith("not physical")
     assert axes[0.2][0] == pytest.approx(161, abs=1) and axes[0.2][1] == "physical" and axes[0.2][2] < 1.05
     assert axes[0.35][0] == pytest.approx(860, abs=2) and axes[0.35][1].startswith("not physical")
-    assert axes[0.35][2] > 3 and "measured model" in axes[0.35][1]
+    assert axes[0.35][2] > 3 and "fitted model" in axes[0.35][1]
     area35 = 4 * math.pi * 0.35 ** 2
     assert stepping.time_scale_attrs(sel, g, area35, 84 * dt_e)["time_axis"] == "physical"
     assert stepping.time_scale_attrs(sel, g, 4 * math.pi * 0.04, 500 * dt_e)["time_axis"].startswith("not physical")

@@ -280,7 +280,7 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict
         axis = "physical"
     else:
         axis = (f"not physical: the shape relaxes about {measured:.3g}x slower than the explicit scheme's "
-                f"({'measured model' if not math.isnan(sel) else 'estimated'}), dt*rate {x:.3g}; equilibria only")
+                f"({'fitted model' if not math.isnan(sel) else 'estimated'}), dt*rate {x:.3g}; equilibria only")
     return {"time_shape_rate": rate, "time_shape_radius": radius, "time_dt_median": dt,
             "time_dt_shape_rate": x, "time_shape_slowdown": slow, "time_shape_mobility": mob,
             "time_shape_cut": cut, "time_selective_slowdown": sel,
