@@ -70,6 +70,7 @@ def load(root: str | Path) -> dict:
             cls=str(sw.shape_class.values[i]), wall=wall, cpu=cpu,
             dtr=float(attrs.get("time_dt_shape_rate", np.nan)),
             mob=float(attrs.get("time_shape_mobility", np.nan)),
+            slow=float(attrs.get("time_selective_slowdown", np.nan)),
             axis=str(attrs.get("time_axis", "?")),
             law=int(sw.energy_law_records.values[i]) if "energy_law_records" in sw else -1,
             rises=int(sw.energy_rise_records.values[i]) if "energy_rise_records" in sw else -1,
@@ -171,7 +172,12 @@ def main(argv=None):
               "energy rises | wall s | time_axis |")
         print("|" + "---|" * 15)
         for case, r in rows.items():
-            axis = "physical" if r["axis"] == "physical" else f"not (mobility {r['mob']:.3f})"
+            if r["axis"] == "physical":
+                axis = "physical"
+            elif np.isfinite(r["slow"]):
+                axis = f"not (slowdown {r['slow']:.2f}, fitted)"
+            else:
+                axis = f"not (mobility {r['mob']:.3f})"
             print(f"| {case.replace('-n64', '').replace('-tau', ' ')} | {r['cls']} | {r['stop']} | {r['t']:.4f} | "
                   f"{r['steps']} | {r['dt']:.3g} ({r['gain']:.0f}) | {r['dtr']:.3f} | {r['e']:.4f} | {r['tau']:.4f} | "
                   f"{100 * r['excess']:+.2f} % | {r['area']:+.2e} | {r['volume']:+.2e} | {r['rises']} of {r['law']} "
