@@ -61,6 +61,30 @@ def test_spline_kernel_equals_scipy_and_its_derivatives():
         np.testing.assert_allclose(out[list(hess_rows[a])], (plus[1:4] - minus[1:4]) / (2 * step), rtol=0, atol=1e-7)
 
 
+def test_value_and_gradient_evaluation_is_the_full_ones_to_the_bit():
+    """The projections evaluate the spline without its Hessian (``second=False``); their value
+    and gradient are those of the full evaluation to the bit, inside the grid (knots not
+    mirrored) and off it (mirrored)."""
+    import numba
+
+    @numba.njit
+    def both(coef, pts):
+        out = np.empty((2, 4, pts.shape[1]))
+        buf, ws, kk = np.empty(10), np.empty((9, 6)), np.empty((3, 6), dtype=np.int64)
+        for p in range(pts.shape[1]):
+            for k, second in enumerate((True, False)):
+                _redistance_kernels._spline(coef, pts[0, p], pts[1, p], pts[2, p], buf, ws, kk, second)
+                out[k, :, p] = buf[:4]
+        return out
+
+    rng = np.random.default_rng(5)
+    coef = ndimage.spline_filter(rng.standard_normal((14, 15, 16)), order=5, mode="mirror")
+    pts = np.concatenate([rng.uniform(3, 10, (3, 200)), rng.uniform(-2, 17, (3, 200))], axis=1)
+    out = both(coef, pts)
+    assert np.array_equal(out[0], out[1])
+    np.testing.assert_allclose(out[0], _redistance_kernels.evaluate(coef, pts)[:4], rtol=0, atol=0)
+
+
 def _band_error(n, kind):
     grid, phi, exact, _, _ = _case(n, kind)
     d, residual, _ = redistance.signed_distance(phi, grid)

@@ -102,17 +102,12 @@ def _spline(coef, y0, y1, y2, out, ws, kk, second):
         for b in range(6):
             j = ky[b]
             a0 = 0.0; a1 = 0.0; a2 = 0.0
-            if second:
-                for c in range(6):
-                    v = coef[i, j, kz[c]]
-                    a0 += wz[c] * v
-                    a1 += dz[c] * v
+            for c in range(6):
+                v = coef[i, j, kz[c]]
+                a0 += wz[c] * v
+                a1 += dz[c] * v
+                if second:
                     a2 += ddz[c] * v
-            else:
-                for c in range(6):
-                    v = coef[i, j, kz[c]]
-                    a0 += wz[c] * v
-                    a1 += dz[c] * v
             b00 += wy[b] * a0
             b01 += wy[b] * a1
             b10 += dy[b] * a0
