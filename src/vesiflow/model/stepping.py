@@ -193,11 +193,11 @@ def shape_rate(params: Params, area: float) -> float:
 
 #: ``time_axis`` of :func:`time_scale_attrs` reads "physical" when ``dt · shape_rate`` is below
 #: :data:`PHYSICAL_DT_RATE` and the shape's rate is within :data:`PHYSICAL_MOBILITY` of the
-#: explicit scheme's (issue 18's 5 %): by the measured :func:`selective_slowdown` for the
+#: explicit scheme's (issue 18's 5 %): by the fitted :func:`selective_slowdown` for the
 #: selective symbol, by the sheet model :func:`shape_mobility` for the isotropic one
 PHYSICAL_MOBILITY = 0.95
 PHYSICAL_DT_RATE = 0.1
-#: The selective symbol's slowdown of the shape, measured: the near-sphere of radius R relaxes
+#: The selective symbol's slowdown of the shape, fitted to measurements: the near-sphere of radius R relaxes
 #: at 1/(1 + SELECTIVE_SLOWDOWN · dt² · R³) of the rate of the redistanced explicit scheme
 #: (:func:`selective_slowdown`). Fitted at 64³ with the paper's Wc = 0.3 (``bench/relaxation_rate.py``,
 #: docs/validation.md "Time accuracy", sessions 9 and 14) on the measured rates: R = 0.2 at
@@ -206,7 +206,7 @@ PHYSICAL_DT_RATE = 0.1
 #: the slowdown 1/rate − 1 from 0.03 to 0.6; at 100× and 860× (R = 0.35) the model gives twice
 #: the measured slowdown. At fixed dt the larger shape is slowed more: the k_b cut of the symbol
 #: (:func:`shape_cut`) alone does not decide it (k_b R = 3.74 for both R at their steps of
-#: ``time_accuracy: 0.05`` without this bound, yet R = 0.35 ran at 0.286). The grid dependence
+#: ``time_accuracy: 0.05``, yet R = 0.35 ran at 0.286 there). The grid dependence
 #: is not measured: the model assumes none at fixed dt (at 32³ the near-sphere of R = 0.2 is
 #: 8 % slow at any gain from 5 to 20, the under-resolved floor of that grid, which this leaves out).
 SELECTIVE_SLOWDOWN = 2.0e9
