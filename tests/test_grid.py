@@ -58,3 +58,19 @@ def test_box_is_a_block_of_cells():
 def test_box_out_of_the_grid(lo, hi):
     with pytest.raises(ValueError, match="Grid.box along x"):
         Grid((16, 20, 12)).box(lo, hi)
+
+
+def test_bounding_box_holds_the_true_cells_with_its_margin_clipped():
+    """The box of a mask's True cells grown by the margin, clipped at the array's ends; an
+    empty mask is refused."""
+    from vesiflow.grid import bounding_box
+
+    mask = np.zeros((10, 12, 14), dtype=bool)
+    mask[3, 4:6, 13] = True
+    assert bounding_box(mask) == ((3, 4, 13), (4, 6, 14))
+    assert bounding_box(mask, 2) == ((1, 2, 11), (6, 8, 14))
+    lo, hi = bounding_box(mask, 5)
+    assert lo == (0, 0, 8) and hi == (9, 11, 14)
+    assert mask[tuple(slice(a, b) for a, b in zip(lo, hi))].sum() == mask.sum()
+    with pytest.raises(ValueError, match="no True cell"):
+        bounding_box(np.zeros((3, 3, 3), dtype=bool))

@@ -28,11 +28,23 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["Grid", "MIN_CELLS"]
+__all__ = ["Grid", "MIN_CELLS", "bounding_box"]
 
 #: Smallest number of cells per axis: the WENO5 and curvature stencils reach three
 #: cells on each side, and the regularised delta spans 2 ε = 3 cells.
 MIN_CELLS = 8
+
+
+def bounding_box(mask: np.ndarray, margin: int = 0) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """``(lo, hi)``: the index bounds of the box around the True cells of ``mask``, ``margin``
+    cells beyond them per side and clipped to the array, so that ``mask[lo0:hi0, lo1:hi1, ...]``
+    holds every True cell (:meth:`Grid.box` gives its grid). ``mask`` must have a True cell."""
+    where = np.nonzero(mask)
+    if where[0].size == 0:
+        raise ValueError("bounding_box: the mask has no True cell")
+    lo = tuple(max(int(i.min()) - margin, 0) for i in where)
+    hi = tuple(min(int(i.max()) + 1 + margin, n) for i, n in zip(where, np.shape(mask)))
+    return lo, hi
 
 
 def _as_triple(value, name: str) -> tuple:

@@ -275,11 +275,11 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict
     cut = shape_cut(params, dt, radius)
     sel = selective_slowdown(params, dt, radius)
     x = dt * rate
-    measured = sel if not math.isnan(sel) else 1.0 / mob
-    if x <= PHYSICAL_DT_RATE and 1.0 / measured >= PHYSICAL_MOBILITY:
+    slowdown = sel if not math.isnan(sel) else 1.0 / mob
+    if x <= PHYSICAL_DT_RATE and 1.0 / slowdown >= PHYSICAL_MOBILITY:
         axis = "physical"
     else:
-        axis = (f"not physical: the shape relaxes about {measured:.3g}x slower than the explicit scheme's "
+        axis = (f"not physical: the shape relaxes about {slowdown:.3g}x slower than the explicit scheme's "
                 f"({'fitted model' if not math.isnan(sel) else 'estimated'}), dt*rate {x:.3g}; equilibria only")
     return {"time_shape_rate": rate, "time_shape_radius": radius, "time_dt_median": dt,
             "time_dt_shape_rate": x, "time_shape_slowdown": slow, "time_shape_mobility": mob,

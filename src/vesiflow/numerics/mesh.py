@@ -26,7 +26,7 @@ import numpy as np
 from scipy import ndimage
 from skimage import measure
 
-from vesiflow.grid import Grid
+from vesiflow.grid import Grid, bounding_box
 from vesiflow.numerics import levelset
 
 __all__ = ["zero_level_mesh", "area_volume", "refined_area_volume"]
@@ -115,11 +115,10 @@ def refined_area_volume(phi: np.ndarray, grid: Grid, factor: int = 3) -> tuple[f
     if factor < 1 or int(factor) != factor:
         raise ValueError(f"factor must be a positive integer, got {factor!r}")
     factor = int(factor)
-    inside = np.nonzero(phi < 0)
-    if inside[0].size == 0 or inside[0].size == phi.size:
+    inside = phi < 0
+    if not inside.any() or inside.all():
         return 0.0, 0.0
-    lo = [max(int(i.min()) - 2, 0) for i in inside]
-    hi = [min(int(i.max()) + 3, n) for i, n in zip(inside, phi.shape)]
+    lo, hi = bounding_box(inside, 2)
     coef = ndimage.spline_filter(np.asarray(phi, dtype=np.float64), order=5, mode="mirror")
     axes = [a + np.arange((b - a - 1) * factor + 1) / factor for a, b in zip(lo, hi)]
     fine = np.empty(tuple(ax.size for ax in axes))

@@ -82,7 +82,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from vesiflow.grid import Grid
+from vesiflow.grid import Grid, bounding_box
 from vesiflow.numerics import _redistance_kernels, _stencils, mesh, regularization
 
 __all__ = ["Redistanced", "band_distortion", "carry_stretch", "keep_weight", "medial_cells", "redistance", "signed_distance",
@@ -354,22 +354,13 @@ def _touches_the_walls(phi: np.ndarray) -> bool:
     return any(bool((f <= 0).any()) for f in faces)
 
 
-def _box_slices(mask: np.ndarray, margin: int) -> tuple[list, list]:
-    """``(lo, hi)``: the index bounds of the box around the True cells of ``mask``, ``margin``
-    cells beyond them, clipped to the array."""
-    where = np.nonzero(mask)
-    lo = [max(int(i.min()) - margin, 0) for i in where]
-    hi = [min(int(i.max()) + margin + 1, n) for i, n in zip(where, mask.shape)]
-    return lo, hi
-
-
 def _reach(change: np.ndarray, cells: float) -> tuple[np.ndarray, np.ndarray]:
     """``(reach, nearest)`` of :func:`scipy.ndimage.distance_transform_edt` of ``~change``
     (the distance in cells to the nearest ``change`` cell and that cell's indices, shape
     ``(3,) + change.shape``), computed on the box ``cells`` + 1 cells around the ``change`` cells
     only: inside it they are the full grid's (every cell within ``cells`` of a change cell is in
     the box); outside it reach is +inf and nearest −1."""
-    lo, hi = _box_slices(change, int(np.ceil(cells)) + 1)
+    lo, hi = bounding_box(change, int(np.ceil(cells)) + 1)
     box = tuple(slice(a, b) for a, b in zip(lo, hi))
     sub_reach, sub_near = ndimage.distance_transform_edt(~change[box], return_indices=True)
     reach = np.full(change.shape, np.inf)
@@ -390,12 +381,9 @@ def _keep_volume(phi: np.ndarray, new: np.ndarray, grid: Grid) -> tuple[np.ndarr
     round-off, :mod:`vesiflow.numerics.mesh`)."""
     if _touches_the_walls(phi) or not (phi < 0).any():
         return new, 0.0
-    lo, hi = _box_slices(phi < 0, 2)
+    lo, hi = bounding_box(phi < 0, 2)
     box = tuple(slice(a, b) for a, b in zip(lo, hi))
-    h = np.asarray(grid.spacing)
-    lower = np.asarray(grid.lower) + np.asarray(lo) * h
-    sub = Grid(tuple(b - a for a, b in zip(lo, hi)), lower=tuple(lower),
-               upper=tuple(lower + (np.asarray(hi) - np.asarray(lo)) * h))
+    sub = grid.box(lo, hi)
     with np.errstate(under="ignore"):          # the mesh is built in single precision
         _, target = mesh.area_volume(phi[box], sub)
         c = 0.0

@@ -83,7 +83,7 @@ import math
 import numpy as np
 import scipy.fft
 
-from vesiflow.grid import Grid
+from vesiflow.grid import Grid, bounding_box
 from vesiflow.numerics import _r2r, integrals
 
 __all__ = ["Predictor", "phi1", "bending_rate", "stretching_rate", "VOLUME_NEWTON_STEPS"]
@@ -211,10 +211,8 @@ class Predictor:
         grid's and its ∫(1 − H_ε) differs from the full grid's by the same constant (the inside
         cells beyond it: none for one closed membrane) for φ and φ̃. The whole grid when the
         inside is empty or reaches the box."""
-        inside = np.nonzero(phi < 0)
-        full = (slice(None),) * 3
-        if inside[0].size == 0:
-            return full, self.grid
-        lo = [max(int(i.min()) - BOX_CELLS, 0) for i in inside]
-        hi = [min(int(i.max()) + 1 + BOX_CELLS, n) for i, n in zip(inside, self.grid.shape)]
+        inside = phi < 0
+        if not inside.any():
+            return (slice(None),) * 3, self.grid
+        lo, hi = bounding_box(inside, BOX_CELLS)
         return tuple(slice(a, b) for a, b in zip(lo, hi)), self.grid.box(lo, hi)
