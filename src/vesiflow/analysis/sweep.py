@@ -231,13 +231,13 @@ def _with_time_axis(out: xr.Dataset, items: Sequence[xr.Dataset]) -> xr.Dataset:
                      for d in items], dtype=object)
     out["time_axis"] = ("case", axes, {
         "long_name": "whether the run's time is physical time: 'physical' (the shape mode relaxes within 5 % of "
-                     "the explicit scheme's rate, by the measured model of its stabiliser), or why not (vesiflow.model.stepping.time_scale_attrs)", "units": "1"})
+                     "the explicit scheme's rate, by the slowdown of its stabiliser fitted to measured rates), or why not (vesiflow.model.stepping.time_scale_attrs)", "units": "1"})
     number = lambda key: np.array([float(d.attrs.get(key, np.nan)) for d in items])  # noqa: E731
     out["time_shape_mobility"] = ("case", number("time_shape_mobility"), {
         "long_name": "estimated factor on the shape mode's relaxation rate from the stabilised steps "
                      "(1: the explicit scheme's; vesiflow.model.stepping.shape_mobility)", "units": "1"})
     out["time_selective_slowdown"] = ("case", number("time_selective_slowdown"), {
-        "long_name": "measured slowdown of the shape mode by the selective stabiliser at the run's median step "
+        "long_name": "slowdown of the shape mode by the selective stabiliser (fitted to measured rates) at the run's median step "
                      "(1: none; NaN: another scheme; vesiflow.model.stepping.selective_slowdown)", "units": "1"})
     out["time_dt_shape_rate"] = ("case", number("time_dt_shape_rate"), {
         "long_name": "median step times the estimated shape-scale relaxation rate (a first-order step's error "
