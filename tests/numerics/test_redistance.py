@@ -70,10 +70,10 @@ def test_value_and_gradient_evaluation_is_the_full_ones_to_the_bit():
     @numba.njit
     def both(coef, pts):
         out = np.empty((2, 4, pts.shape[1]))
-        buf, ws, kk = np.empty(10), np.empty((9, 6)), np.empty((3, 6), dtype=np.int64)
+        buf, ws, block = np.empty(10), np.empty((9, 6)), np.empty((6, 6, 6))
         for p in range(pts.shape[1]):
             for k, second in enumerate((True, False)):
-                _redistance_kernels._spline(coef, pts[0, p], pts[1, p], pts[2, p], buf, ws, kk, second)
+                _redistance_kernels._spline(coef, pts[0, p], pts[1, p], pts[2, p], buf, ws, block, second)
                 out[k, :, p] = buf[:4]
         return out
 

@@ -33,6 +33,8 @@ RESIDUAL_TOL = 1e-10
 #: φ: 4.1 spline evaluations per cell against 5.0 with two projections and only the step test
 #: at 1e-9, the distances moved by ≤ 1e-8 cells
 TOL = 1e-6
+#: cells per parallel task of :func:`closest_points` (its scratch arrays are made once per task)
+_CHUNK = 256
 
 
 @njit(inline="always", cache=True)
@@ -68,42 +70,20 @@ def _basis(t, w, dw, d2w):
 
 
 @njit(inline="always", cache=True)
-def _knots(k0, n, out):
-    """The 6 coefficient indices k0 … k0+5 on an axis of n coefficients into ``out``, by
-    :func:`_mirror` only where they leave the axis (never for a point inside the grid: the
-    coefficients extend ``redistance._PAD`` cells past each wall)."""
-    if k0 >= 0 and k0 + 5 < n:
-        for m in range(6):
-            out[m] = k0 + m
-    else:
-        for m in range(6):
-            out[m] = _mirror(k0 + m, n)
-
-
-@njit(cache=True)
-def _spline(coef, y0, y1, y2, out, ws, kk, second):
-    """Value and gradient of the spline at (y0, y1, y2) (index coordinates), with its Hessian
-    when ``second``: ``out`` = [f, fx, fy, fz, fxx, fyy, fzz, fxy, fxz, fyz] (the last six left
-    as they were without ``second``; the first four are the same to the bit either way). ``ws``
-    (9, 6) and ``kk`` (3, 6, integer) are scratch space."""
-    nx, ny, nz = coef.shape
+def _contract(block, ws, out, second):
+    """The tensor contraction of :func:`_spline` on a (6, 6, 6) ``block`` of coefficients (a
+    view of ``coef`` or a gathered copy) with the weights ``ws`` (9, 6) of :func:`_basis`."""
     wx = ws[0]; dx = ws[1]; ddx = ws[2]
     wy = ws[3]; dy = ws[4]; ddy = ws[5]
     wz = ws[6]; dz = ws[7]; ddz = ws[8]
-    kx = kk[0]; ky = kk[1]; kz = kk[2]
-    _knots(_basis(y0, wx, dx, ddx), nx, kx)
-    _knots(_basis(y1, wy, dy, ddy), ny, ky)
-    _knots(_basis(y2, wz, dz, ddz), nz, kz)
     f = 0.0; fx = 0.0; fy = 0.0; fz = 0.0
     fxx = 0.0; fyy = 0.0; fzz = 0.0; fxy = 0.0; fxz = 0.0; fyz = 0.0
     for a in range(6):
-        i = kx[a]
         b00 = 0.0; b01 = 0.0; b02 = 0.0; b10 = 0.0; b11 = 0.0; b20 = 0.0
         for b in range(6):
-            j = ky[b]
             a0 = 0.0; a1 = 0.0; a2 = 0.0
             for c in range(6):
-                v = coef[i, j, kz[c]]
+                v = block[a, b, c]
                 a0 += wz[c] * v
                 a1 += dz[c] * v
                 if second:
@@ -131,6 +111,31 @@ def _spline(coef, y0, y1, y2, out, ws, kk, second):
         out[4] = fxx; out[5] = fyy; out[6] = fzz; out[7] = fxy; out[8] = fxz; out[9] = fyz
 
 
+@njit(inline="always", cache=True)
+def _spline(coef, y0, y1, y2, out, ws, block, second):
+    """Value and gradient of the spline at (y0, y1, y2) (index coordinates), with its Hessian
+    when ``second``: ``out`` = [f, fx, fy, fz, fxx, fyy, fzz, fxy, fxz, fyz] (the last six left
+    as they were without ``second``; the first four are the same to the bit either way). ``ws``
+    (9, 6) and ``block`` (6, 6, 6) are scratch space. The 6³ coefficients around the point are
+    contracted in place (a view) when they lie inside ``coef``, which is every point inside the
+    grid (the coefficients extend ``redistance._PAD`` cells past each wall); otherwise they are
+    gathered into ``block`` by :func:`_mirror` first."""
+    nx, ny, nz = coef.shape
+    i0 = _basis(y0, ws[0], ws[1], ws[2])
+    j0 = _basis(y1, ws[3], ws[4], ws[5])
+    k0 = _basis(y2, ws[6], ws[7], ws[8])
+    if 0 <= i0 and i0 + 5 < nx and 0 <= j0 and j0 + 5 < ny and 0 <= k0 and k0 + 5 < nz:
+        _contract(coef[i0:i0 + 6, j0:j0 + 6, k0:k0 + 6], ws, out, second)
+        return
+    for a in range(6):
+        i = _mirror(i0 + a, nx)
+        for b in range(6):
+            j = _mirror(j0 + b, ny)
+            for c in range(6):
+                block[a, b, c] = coef[i, j, _mirror(k0 + c, nz)]
+    _contract(block, ws, out, second)
+
+
 @njit(cache=True)
 def evaluate(coef, points):
     """The spline's value, gradient and Hessian at ``points`` (3, m): an array (10, m) in the
@@ -139,9 +144,9 @@ def evaluate(coef, points):
     out = np.empty((10, m))
     buf = np.empty(10)
     ws = np.empty((9, 6))
-    kk = np.empty((3, 6), dtype=np.int64)
+    block = np.empty((6, 6, 6))
     for p in range(m):
-        _spline(coef, points[0, p], points[1, p], points[2, p], buf, ws, kk, True)
+        _spline(coef, points[0, p], points[1, p], points[2, p], buf, ws, block, True)
         out[:, p] = buf
     return out
 
@@ -177,19 +182,19 @@ def _solve4(A, r, x):
 
 
 @njit(cache=True)
-def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
+def _newton(coef, x0, x1, x2, y, iterations, buf, ws, block, lin):
     """Newton's method of the module docstring from y (in place); True when converged, and then
     ``buf`` holds the spline's value and gradient at y (:func:`_spline`)."""
     A = lin[:, :4]
     r = lin[:, 4]
     d = lin[:, 5]
-    _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)      # one projection onto f = 0
+    _spline(coef, y[0], y[1], y[2], buf, ws, block, False)      # one projection onto f = 0
     g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
     if g2 < 1e-30:
         return False
     for a in range(3):
         y[a] -= buf[0] * buf[1 + a] / g2
-    _spline(coef, y[0], y[1], y[2], buf, ws, kk, True)
+    _spline(coef, y[0], y[1], y[2], buf, ws, block, True)
     g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
     lam = ((x0 - y[0]) * buf[1] + (x1 - y[1]) * buf[2] + (x2 - y[2]) * buf[3]) / g2
     for _ in range(iterations):
@@ -215,7 +220,7 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
         for a in range(3):
             y[a] += scale * d[a]
         lam += scale * d[3]
-        _spline(coef, y[0], y[1], y[2], buf, ws, kk, True)
+        _spline(coef, y[0], y[1], y[2], buf, ws, block, True)
         g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
         if scale == 1.0 and size < TOL and abs(buf[0]) < TOL * np.sqrt(g2):
             return True
@@ -223,16 +228,16 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
 
 
 @njit(cache=True)
-def _chopp(coef, x0, x1, x2, y, iterations, buf, ws, kk):
+def _chopp(coef, x0, x1, x2, y, iterations, buf, ws, block):
     """The damped closest-point iteration of Chopp (2001) from y (in place): a projection onto
     f = 0, then half the tangential offset towards x (at most ¼ cell)."""
     x = (x0, x1, x2)
     for _ in range(iterations):
-        _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)
+        _spline(coef, y[0], y[1], y[2], buf, ws, block, False)
         g2 = max(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3], 1e-30)
         for a in range(3):
             y[a] -= buf[0] * buf[1 + a] / g2
-        _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)
+        _spline(coef, y[0], y[1], y[2], buf, ws, block, False)
         gn = max(np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]), 1e-30)
         rn = 0.0
         for a in range(3):
@@ -258,26 +263,27 @@ def closest_points(coef, cells, start, iterations, fallback_iterations):
     gradient = np.empty((3, m))
     residual = np.empty(m)
     fell_back = np.zeros(m, dtype=np.bool_)
-    for p in prange(m):
+    for q in prange((m + _CHUNK - 1) // _CHUNK):
         buf = np.empty(10)
         y = np.empty(3)
         ws = np.empty((9, 6))
-        kk = np.empty((3, 6), dtype=np.int64)
+        block = np.empty((6, 6, 6))
         lin = np.empty((4, 6))
-        x0, x1, x2 = float(cells[0, p]), float(cells[1, p]), float(cells[2, p])
-        for a in range(3):
-            y[a] = start[a, p]
-        if not _newton(coef, x0, x1, x2, y, iterations, buf, ws, kk, lin):
+        for p in range(q * _CHUNK, min(m, (q + 1) * _CHUNK)):
+            x0, x1, x2 = float(cells[0, p]), float(cells[1, p]), float(cells[2, p])
             for a in range(3):
                 y[a] = start[a, p]
-            _chopp(coef, x0, x1, x2, y, fallback_iterations, buf, ws, kk)
-            fell_back[p] = True
-            _spline(coef, y[0], y[1], y[2], buf, ws, kk, False)
-        gn = max(np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]), 1e-30)
-        residual[p] = abs(buf[0]) / gn
-        for a in range(3):
-            points[a, p] = y[a]
-            gradient[a, p] = buf[1 + a]
+            if not _newton(coef, x0, x1, x2, y, iterations, buf, ws, block, lin):
+                for a in range(3):
+                    y[a] = start[a, p]
+                _chopp(coef, x0, x1, x2, y, fallback_iterations, buf, ws, block)
+                fell_back[p] = True
+                _spline(coef, y[0], y[1], y[2], buf, ws, block, False)
+            gn = max(np.sqrt(buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]), 1e-30)
+            residual[p] = abs(buf[0]) / gn
+            for a in range(3):
+                points[a, p] = y[a]
+                gradient[a, p] = buf[1 + a]
     return points, gradient, residual, fell_back
 
 
