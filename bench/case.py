@@ -4,7 +4,11 @@ The model and run sections of config/config.yaml with ``--gain`` (dt_gain) and `
 sweep's shape family and τ at R0 = ``shape.equivalent_radius`` on an ``--n``³ grid, FFTW and
 Numba on one thread, no checkpoints unless ``--checkpoint`` (a long run; its CPU time then
 counts from the resume). Prints one line: times, steps, the share of the CPU time
-spent in diagnostics.measure, the final e, τ and area drift, the constraint's response solves.
+spent in diagnostics.measure, the final e, τ and area drift, the constraint's response solves,
+the redistancings; and a second line: the CPU time per step outside diagnostics (everything
+else the run did, its setup, redistancings and output included, over its steps) against the
+floor of ``bench/step.py`` (FFTW's 8 r2r transforms of one projection step, one thread),
+timed in the same process after the run.
 
     python bench/case.py --n 64 --family prolate --tau 0.9 --gain 1000
     python bench/case.py --n 128 --family prolate --tau 0.9 --gain 1000 --checkpoint results/bench/case128.ckpt
@@ -50,3 +54,15 @@ print(f"{vesiflow.__file__}: {args.family} {args.tau} n={args.n} gain={args.gain
       f"diagnostics {acc['diag']:.1f} s CPU in {acc['n']} records ({100*acc['diag']/cpu:.0f} %), "
       f"e {float(ds.energy[-1]):.9f} tau {float(ds.reduced_volume[-1]):.9f} area_drift {float(ds.area_drift[-1]):.6e} "
       f"load {os.getloadavg()[0]:.1f}; response solves {getattr(holder['st'], 'response_solves', 'n/a')}, CFL retries {holder['st'].rejections}", flush=True)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from step import _FFTW_R2R, floor_ms  # noqa: E402
+import statistics  # noqa: E402
+from vesiflow.numerics import fluid  # noqa: E402
+import step as _step  # noqa: E402
+_step.clock = time.process_time
+ref = fluid.FluidSolver(grid, params["Re"], threads=1, **_FFTW_R2R)
+floor = statistics.median([floor_ms(ref) for _ in range(40)][5:])
+per_step = 1e3 * (cpu - acc["diag"]) / steps
+count = int(ds.redistance_count[-1]) if "redistance_count" in ds else 0
+print(f"per step outside diagnostics {per_step:.1f} ms CPU (setup, {count} redistancings and output included), "
+      f"floor {floor:.1f} ms: ratio {per_step / floor:.2f}", flush=True)

@@ -16,14 +16,17 @@
 #     shape (the delta's smoothing at the saddle-shaped neck); they need a mouth of >= 7 cells,
 #     i.e. >= 76^3 at R0 = 0.48 (not run; docs/validation.md, "The thin stomatocytes").
 # Time stepping (issue 18): the stabiliser damps only the wavenumbers the explicit step of that dt
-# cannot carry (stabiliser_symbol: selective), the step keeps dt * (shape-scale rate) <= 0.05
-# (time_accuracy; 116-160x the explicit step for R0 <= 0.2, 858x-1000x for the larger shapes), and
-# phi is redistanced every 25 steps, each correction spread over the next 25 (without it the energy
-# creeps up over the ~300-1500 steps these runs take). Transients then follow the explicit scheme's
-# (a 64^3 near-sphere relaxes at 0.970 of its rate) and every run file's time_axis says "physical".
-# Measured against the former default (isotropic symbol, dt_gain 1000 alone, never redistanced):
-# docs/validation.md, "Time accuracy", session 13. config/equilibrium.yaml keeps that former
-# stepping (equilibria only, about a fifth of the steps).
+# cannot carry (stabiliser_symbol: selective); time_accuracy: 0.05 keeps dt * (shape-scale rate)
+# <= 0.05 and the selective symbol's fitted slowdown of the shape <= 1.05 (116-161x the explicit
+# step for R0 <= 0.2, 84x for the discocytes); phi is redistanced every 25 steps, each correction
+# spread over the next 25 (without it, or redistanced only when the band's |grad phi| has
+# distorted, the energy creeps and runs miss their stationarity stop). Time is then physical for
+# 19 of the 24 cases (run.nc and sweep.nc: time_axis). Not for the discocyte tau = 0.58, thinner
+# (4.4 cells) than 4 eps: at physical-time steps its dimple collapses (the large step's stabiliser
+# holds it); nor for the stomatocytes (family_run below): at physical time (53x) they take 3300
+# steps, 8 min each, and are still not stationary at t = 0.05, so they take equilibrium-sized
+# steps (1000x; their transients about 19x slow). docs/validation.md, "Time accuracy", sessions
+# 13-15. config/equilibrium.yaml keeps the former stepping (equilibria only, a fifth of the steps).
 # Each run stops when stationary (window 0.01: max|u| < 0.1, e and tau changing by < 0.1 per unit
 # time, relative for e) or at the cap t = 0.05.
 # The revolved families can start off axisymmetry (shape.perturbation, e.g. discocyte: {amplitude:
@@ -61,3 +64,6 @@ run:
   stationary_window: 0.01
   stationary_velocity: 0.1
   stationary_rate: 0.1
+family_run:
+  stomatocyte:
+    time_accuracy: null

@@ -103,6 +103,28 @@ def test_every_config_validates_over_the_default_and_paper_runs_to_t_end():
         validate(merged, schema)
         resolved[path.name if path.parent.name == "config" else ".test"] = Params.from_dict(
             {**merged["model"], **merged["run"]})
+        for family, keys in merged.get("family_run", {}).items():     # each family's own run
+            Params.from_dict({**merged["model"], **merged["run"], **keys})
     assert resolved["config.yaml"].stationary_window == default["run"]["stationary_window"] > 0
     paper = resolved["paper.yaml"]
     assert paper.stationary_window is None and paper.t_end == 4.5 and paper.area_constraint == 0.0
+
+
+def test_family_run_overrides_the_run_section_of_one_family(tmp_path):
+    """``family_run`` (the default sweep's stomatocytes: time_accuracy null) reaches that family's
+    simulate jobs only: here the prolate runs to t_end 1e-5 (2 steps), the oblate to the run
+    section's 2e-5; a misspelt key in it fails before any job."""
+    cfg = tmp_path / "fam.yaml"
+    cfg.write_text("grid:\n  n: 16\nsweep:\n  oblate: [0.9]\n  prolate: [0.9]\n  discocyte: []\n"
+                   "  dumbbell: []\n  stomatocyte: []\nshape:\n  equivalent_radius: 0.18\n"
+                   "run:\n  t_end: 2.0e-5\n  dt: 5.0e-6\n  diagnostics_every: 2\n"
+                   "family_run:\n  prolate:\n    t_end: 1.0e-5\n")
+    runs = [f"results/cases/{c}-tau0.900-n16/run.nc" for c in ("oblate", "prolate")]
+    out = snakemake(*runs, "-j2", "--directory", str(tmp_path), "--configfile", str(cfg))   # (--configfile takes all that follows)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    t = [float(xr.load_dataset(tmp_path / r).time[-1]) for r in runs]
+    np.testing.assert_allclose(t, [2e-5, 1e-5], rtol=1e-12)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("grid:\n  n: 16\nsweep:\n  oblate: [0.9]\nfamily_run:\n  prolate:\n    dt_gian: 7.0\n")
+    out = snakemake("-n", "--directory", str(tmp_path / "b"), "--configfile", str(bad))
+    assert out.returncode != 0 and "dt_gian" in out.stdout + out.stderr

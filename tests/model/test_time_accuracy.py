@@ -254,7 +254,8 @@ def test_time_axis_of_the_selective_symbol_follows_the_measured_slowdown():
     axes = {}
     for radius in (0.2, 0.35):
         area = 4 * math.pi * radius ** 2
-        dt = sel.dt_safety * min(stepping.time_step_limits(g, sel, area=area).values())
+        lim = stepping.time_step_limits(g, sel, area=area)
+        dt = sel.dt_safety * min(lim["accuracy"], lim["stabilised"])    # dt * rate = 0.05 alone
         assert dt * stepping.shape_rate(sel, area) == pytest.approx(0.05)
         assert stepping.shape_cut(sel, dt, radius) == pytest.approx(3.74, abs=0.01)
         a = stepping.time_scale_attrs(sel, g, area, dt)
@@ -270,3 +271,45 @@ def test_time_axis_of_the_selective_symbol_follows_the_measured_slowdown():
     assert math.isnan(stepping.selective_slowdown(iso, 1e-5, 0.2))
     assert stepping.shape_cut(Params(), 1e-6, 0.2) == math.inf
     assert stepping.shape_cut(iso, 1e-5, 0.2) == 0.0
+
+
+def test_the_slowdown_limit_keeps_resolved_large_shapes_in_physical_time():
+    """With the selective symbol, ``time_accuracy`` also bounds the fitted slowdown of the shape
+    (:func:`selective_step`): at 64³ the step of R = 0.35 (the discocytes) falls from 860× to
+    84× the explicit one and that of R = 0.48 (the stomatocytes) to 53×, both then physical; R =
+    0.2 keeps its accuracy step (161×). A shape thinner than 4 ε (the 64³ discocyte τ = 0.58, 4.4
+    cells) keeps the accuracy step, and its time_axis says why; one of 6.8 cells (τ = 0.62) gets
+    the limit. The isotropic symbol and runs without ``time_accuracy`` are not limited."""
+    import math
+
+    g = Grid(64)
+    sel = Params(time_stepping="stabilised", stabiliser_symbol="selective", time_accuracy=0.05, dt_gain=1000)
+    dt_e = stepping.Stepper(g, Params()).dt_bound()
+    gains = {}
+    for radius in (0.2, 0.35, 0.48):
+        area = 4 * math.pi * radius ** 2
+        lim = stepping.time_step_limits(g, sel, area=area)
+        dt = sel.dt_safety * min(lim.values())
+        gains[radius] = dt / dt_e
+        slowdown = stepping.selective_slowdown(sel, dt, radius)
+        assert slowdown <= 1.05 * (1 + 1e-12)
+        assert stepping.time_scale_attrs(sel, g, area, dt)["time_axis"] == "physical"
+        if radius > 0.3:
+            assert slowdown == pytest.approx(1.05) and min(lim, key=lim.get) == "slowdown"
+    assert gains[0.2] == pytest.approx(161, abs=1)
+    assert gains[0.35] == pytest.approx(84, abs=1) and gains[0.48] == pytest.approx(53, abs=1)
+    area = 4 * math.pi * 0.35 ** 2
+    assert "slowdown" in stepping.time_step_limits(g, sel, area=area, thin_cells=6.78)
+    thin = stepping.time_step_limits(g, sel, area=area, thin_cells=4.44)
+    assert "slowdown" not in thin
+    dt = sel.dt_safety * min(thin.values())
+    assert dt / dt_e == pytest.approx(860, abs=2)
+    axis = stepping.time_scale_attrs(sel, g, area, dt, thin_cells=4.44)["time_axis"]
+    assert axis.startswith("not physical") and "thinnest part, 4.44 cells" in axis
+    assert "thinnest" not in stepping.time_scale_attrs(sel, g, area, dt, thin_cells=6.78)["time_axis"]
+    iso = Params(time_stepping="stabilised", time_accuracy=0.05, dt_gain=1000)
+    assert "slowdown" not in stepping.time_step_limits(g, iso, area=area)
+    assert "slowdown" not in stepping.time_step_limits(g, Params(time_stepping="stabilised",
+                                                                  stabiliser_symbol="selective"), area=area)
+    assert stepping.resolved_for_time(sel, None) and stepping.resolved_for_time(sel, math.nan)
+    assert stepping.resolved_for_time(sel, 6.0) and not stepping.resolved_for_time(sel, 5.99)

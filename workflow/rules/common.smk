@@ -26,8 +26,13 @@ def summary_files():
 
 
 def model_params(wildcards):
-    """The solver parameters (vesiflow.model.params.Params fields): the model and run sections."""
-    return {**config.get("model", {}), **config.get("run", {})}
+    """The solver parameters (vesiflow.model.params.Params fields) of a case: the model and run
+    sections, with the keys of family_run for the case's family over the run section (sweep
+    cases only: an explicit case of the cases section, and a rule without a case, take the run
+    section as it is)."""
+    case = CASES.get(getattr(wildcards, "case", None))      # None: a rule of no case (compile_kernels)
+    family_run = config.get("family_run", {}).get(case.family, {}) if case is not None and case.name is None else {}
+    return {**config.get("model", {}), **config.get("run", {}), **family_run}
 
 
 FIGURES = ["phase_diagram", "shape_gallery", "time_series", "cross_sections", "meridians"]

@@ -276,6 +276,13 @@ properties:
         description: stop when the thinnest part of the vesicle or the narrowest gap between two sheets is below this many cells (0 = never); a change of topology always stops
         type: number
         minimum: 0.0
+  family_run:
+    description: per shape family, keys of the run section that override it for that family's cases (e.g. stomatocyte {time_accuracy null} - equilibrium-sized steps for a family whose physical transient outlasts t_end)
+    type: object
+    additionalProperties: false
+    patternProperties:
+      "^(oblate|prolate|dumbbell|discocyte|stomatocyte)$":
+        $ref: "#/properties/run"
   reference:
     description: the axisymmetric reference branches (results/reference.nc)
     type: object

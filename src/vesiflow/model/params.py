@@ -171,7 +171,11 @@ class Params:
     0.25): the cuts are where dt reaches θ times the explicit limit of that wavenumber.
     ``time_accuracy``: None (default; the step is the gain's) or a tolerance on ``dt · r``
     with r the estimated shape-scale relaxation rate
-    (:func:`vesiflow.model.stepping.shape_rate`), which then also bounds the step. Every run
+    (:func:`vesiflow.model.stepping.shape_rate`), which then also bounds the step; with
+    ``stabiliser_symbol: selective`` it also bounds the symbol's fitted slowdown of the shape by
+    ``1 + time_accuracy`` (:func:`vesiflow.model.stepping.selective_step`), except for a shape
+    thinner than 4 ``eps_cells`` cells at its start (:func:`vesiflow.model.stepping.resolved_for_time`),
+    which is unstable at such steps and keeps the first bound alone. Every run
     records what its stepping does to time scales in its attributes (``time_axis``,
     ``time_shape_slowdown``, ``time_dt_shape_rate``; :func:`vesiflow.model.stepping.time_scale_attrs`).
     ``semi_implicit`` (stabilised stepping only, default false): the bending force is evaluated

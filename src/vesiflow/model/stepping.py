@@ -77,10 +77,11 @@ dt_stretching/dt``, :func:`stabiliser_cut`), the isotropic symbol less a constan
 membrane mode's velocity field is not at one wavenumber, though: the force spread over the δ_ε
 band drives volume modes up to the grid scale, and damping those still slows the shape
 (``bench/relaxation_rate.py``; docs/validation.md). ``time_accuracy`` bounds the step by
-``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`, the quasi-sphere's l = 2 rate), and
-every run records :func:`time_scale_attrs`, whose ``time_axis`` follows the selective symbol's
-measured slowdown of the shape (:func:`selective_slowdown`: at fixed dt a larger shape is slowed
-more, so under ``time_accuracy`` the shapes with R ≳ 0.21 are not in physical time).
+``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`, the quasi-sphere's l = 2 rate) and the
+selective symbol's measured slowdown of the shape (:func:`selective_slowdown`: at fixed dt a
+larger shape is slowed more) by ``1 + time_accuracy`` (:func:`selective_step`; it binds for R ≳
+0.22 at 64³), except on shapes thinner than :data:`RESOLVED_THICKNESS_EPS` ε, which are unstable at
+such steps; every run records :func:`time_scale_attrs`, whose ``time_axis`` follows that slowdown.
 
 ``semi_implicit`` (stabilised only): instead of the s5 volume term, the bending force is
 evaluated on the prediction φ̃ = G φⁿ of :mod:`vesiflow.numerics.semi_implicit` (after Cottet &
@@ -136,7 +137,7 @@ from vesiflow.numerics import (
 __all__ = ["C_BENDING", "C_STRETCHING", "BOX_MARGIN", "BandGeometry", "State", "Stepper", "band_box",
            "remove_resultant",
            "membrane_force", "shape_rate", "stabiliser_coefficients", "stabiliser_cut", "stabiliser_slowdown",
-           "shape_cut", "shape_mobility", "time_scale_attrs", "time_step_limits"]
+           "shape_cut", "shape_mobility", "resolved_for_time", "selective_step", "time_scale_attrs", "time_step_limits"]
 
 #: Measured explicit stability constants (see the module docstring and bench/dt_limits.py).
 C_BENDING = 0.5
@@ -256,7 +257,36 @@ def selective_slowdown(params: Params, dt: float, radius: float) -> float:
     return 1.0 + SELECTIVE_SLOWDOWN * dt * dt * radius ** 3
 
 
-def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict:
+#: a shape counts as resolved for time-accurate steps (:func:`time_step_limits`' ``"slowdown"``
+#: limit) when its thinnest part spans at least this many times ``eps_cells`` cells: the delta
+#: bands of its two sides (2ε each) then do not overlap (``vesiflow.model.shapes.WARN_THIN_CELLS``,
+#: the warning of ``vesiflow init``). Thinner, the 64³ discocyte τ = 0.58 (4.4 cells across its
+#: dimple) is unstable at the steps that keep its time physical: its dimple thins and its energy
+#: rises, to a blow-up at 84× the explicit step with either symbol or without redistancing
+#: (docs/validation.md, "Time accuracy", session 15); the large step's stabiliser damps that mode.
+RESOLVED_THICKNESS_EPS = 4.0
+
+
+def resolved_for_time(params: Params, thin_cells: float | None) -> bool:
+    """Whether a shape whose thinnest part spans ``thin_cells`` cells gets the selective symbol's
+    slowdown limit (:func:`time_step_limits`): at least :data:`RESOLVED_THICKNESS_EPS` ·
+    ``eps_cells``, or not measured (None, NaN)."""
+    if thin_cells is None or not math.isfinite(thin_cells):
+        return True
+    return thin_cells >= RESOLVED_THICKNESS_EPS * params.eps_cells
+
+
+def selective_step(params: Params, area: float) -> float:
+    """The step at which the selective symbol's fitted slowdown of the shape of membrane ``area``
+    (:func:`selective_slowdown`, R = √(area/4π)) is ``1 + time_accuracy``:
+    ``√(time_accuracy / (SELECTIVE_SLOWDOWN R³))`` (64³, Wc = 0.3: 84× the explicit bending
+    step for R = 0.35, 53× for R = 0.48; 5.7e-5, above the accuracy step, for R = 0.2)."""
+    radius = math.sqrt(area / (4.0 * math.pi))
+    return math.sqrt(params.time_accuracy / (SELECTIVE_SLOWDOWN * radius ** 3))
+
+
+def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float,
+                     thin_cells: float | None = None) -> dict:
     """What the time stepping does to the time scales of a run with membrane ``area`` and
     (median) step ``dt``, as run attributes: the estimated shape-scale rate
     (:func:`shape_rate`), ``dt`` times it (a first-order step makes a decay of rate r faster
@@ -267,7 +297,8 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict
     step was chosen for, and ``time_axis``: "physical" when ``dt · rate`` is within
     :data:`PHYSICAL_DT_RATE` and the shape's rate within :data:`PHYSICAL_MOBILITY` of the
     explicit scheme's (the measured slowdown for the selective symbol, the sheet model
-    otherwise), else a sentence saying it is not."""
+    otherwise), else a sentence saying it is not; ``thin_cells`` (the initial shape's thinnest
+    part, cells) adds why a shape too thin for :func:`resolved_for_time` kept the large step."""
     rate = shape_rate(params, area)
     radius = math.sqrt(area / (4.0 * math.pi))
     slow = stabiliser_slowdown(params, dt, 1.0 / radius) if dt > 0 else 1.0
@@ -281,6 +312,9 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict
     else:
         axis = (f"not physical: the shape relaxes about {slowdown:.3g}x slower than the explicit scheme's "
                 f"({'fitted model' if not math.isnan(sel) else 'estimated'}), dt*rate {x:.3g}; equilibria only")
+        if not math.isnan(sel) and params.time_accuracy is not None and not resolved_for_time(params, thin_cells):
+            axis += (f" (its thinnest part, {thin_cells:.2f} cells, is under {RESOLVED_THICKNESS_EPS:g} eps: "
+                     f"the step is not limited by the slowdown, at which such a shape is unstable)")
     return {"time_shape_rate": rate, "time_shape_radius": radius, "time_dt_median": dt,
             "time_dt_shape_rate": x, "time_shape_slowdown": slow, "time_shape_mobility": mob,
             "time_shape_cut": cut, "time_selective_slowdown": sel,
@@ -290,7 +324,8 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float) -> dict
             "time_axis": axis}
 
 
-def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: float | None = None) -> dict:
+def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: float | None = None,
+                     thin_cells: float | None = None) -> dict:
     """The time-step limits (before ``dt_safety``).
 
     ``time_stepping="explicit"``: ``{"bending", "stretching", "cfl"}`` of the module docstring;
@@ -298,16 +333,21 @@ def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: f
     (the stabiliser lifts both membrane limits, see :func:`stabiliser_coefficients`).
     With ``params.time_accuracy`` set and the membrane ``area`` given, also ``"accuracy"``:
     ``time_accuracy / (dt_safety · shape_rate)``, so that the step taken satisfies
-    ``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`). It does not bound the selective
-    symbol's own slowdown (:func:`selective_slowdown`), which grows with R at fixed dt: for
-    R ≳ 0.21 the step it chooses is not physical, and :func:`time_scale_attrs` says so. (Capping
-    the step there, at 84× the explicit one for R = 0.35 at 64³, made the sweep's discocyte
-    τ = 0.58 blow up at t = 0.032 and kept the large shapes' flow above the stationarity
-    threshold: docs/validation.md, "Time accuracy", session 14.)
+    ``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`); with the selective symbol also
+    ``"slowdown"``: :func:`selective_step` / ``dt_safety``, so that the symbol's fitted slowdown of
+    the shape (:func:`selective_slowdown`, which grows with R at fixed dt) is at most
+    ``1 + time_accuracy`` — unless the shape is too thin (``thin_cells``, its thinnest part in
+    cells, below :func:`resolved_for_time`'s bound), which keeps the accuracy step alone and is
+    not in physical time (:func:`time_scale_attrs` says why). For the default sweep at 64³ the
+    slowdown limit binds for R ≥ 0.22: 84× the explicit step for the discocytes (R0 = 0.35), 53×
+    for the stomatocytes (R0 = 0.48), instead of 858–1000×.
     """
     extra = {}
     if params.time_accuracy is not None and area is not None:
         extra["accuracy"] = params.time_accuracy / (params.dt_safety * shape_rate(params, area))
+        if (params.time_stepping == "stabilised" and params.stabiliser_symbol == "selective"
+                and resolved_for_time(params, thin_cells)):
+            extra["slowdown"] = selective_step(params, area) / params.dt_safety
     h = grid.dx
     bending = C_BENDING * h ** 3 * params.Wc / params.alpha
     cfl = params.cfl * h / max_speed if max_speed > 0 else math.inf
@@ -674,6 +714,11 @@ class Stepper:
         self.last_speed: float | None = None
         #: ``(u, max |u|)`` of the fluid step in progress (set by :meth:`_fluid_step`)
         self._speed: tuple | None = None
+        #: the thinnest part of the initial shape in cells (set by
+        #: :func:`vesiflow.runs.simulate.simulate` from its first record; None: not measured),
+        #: which decides whether the step is limited by the selective slowdown
+        #: (:func:`time_step_limits`, :func:`resolved_for_time`)
+        self.thin_cells: float | None = None
         #: the low-pass filter of φ and r0 after each transport step (None: filter_order 0)
         self.lowpass = (filtering.LowPass(grid.shape, params.filter_order, periodic=self.periodic)
                         if params.filter_order else None)
@@ -765,7 +810,7 @@ class Stepper:
         else taken from ``state.u``."""
         if speed is None:
             speed = float(max(np.abs(c).max() for c in state.u))
-        lim = time_step_limits(self.grid, self.params, speed, area=self.reference_area)
+        lim = time_step_limits(self.grid, self.params, speed, area=self.reference_area, thin_cells=self.thin_cells)
         return self.params.dt_safety * min(lim.values())
 
     def dt_bound(self) -> float:

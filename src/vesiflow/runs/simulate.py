@@ -412,6 +412,8 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
         watchers.append(saver)
     for w in watchers:
         w.start(stepper, state)
+    if diag.rows:       # the initial shape's thinnest part: whether its step keeps time (issue 18)
+        stepper.thin_cells = float(diag.rows[0]["min_thickness_cells"])
     with _SignalFlag() as flag:
         state, reason = _loop(stepper, state, params, watchers, diag, flag, saver)
     for w in watchers:
@@ -422,7 +424,7 @@ def simulate(phi0: np.ndarray, grid: Grid, params: Params | dict | None = None, 
     ds = run_dataset(grid, params, diag, snaps, extra_attrs, reason)
     dts = ds["dt"].values[np.isfinite(ds["dt"].values) & (ds["dt"].values > 0)] if "dt" in ds else []
     ds.attrs.update(stepping.time_scale_attrs(params, grid, stepper.reference_area,       # timeacc (issue 18)
-                                              float(np.median(dts)) if len(dts) else 0.0))
+                                              float(np.median(dts)) if len(dts) else 0.0, stepper.thin_cells))
     return ds
 
 
