@@ -12,6 +12,12 @@ timed in the same process after the run.
 
     python bench/case.py --n 64 --family prolate --tau 0.9 --gain 1000
     python bench/case.py --n 128 --family prolate --tau 0.9 --gain 1000 --checkpoint results/bench/case128.ckpt
+    python bench/case.py --n 64 --family discocyte --tau 0.58 --R0 0.35 --t-end 0.04 --extra dt_gain=84,stationary_window=null
+
+``--extra k=v,...`` sets Params fields (numbers, ``null``, or words such as
+``stabiliser_symbol=isotropic``) over the config's; ``--R0`` the shape's equivalent radius. A
+third line gives the stop, the least and final e, the thinnest part, the energy law after the
+transient (:func:`vesiflow.analysis.energy_law.energy_law`) and the run's ``time_axis``.
 """
 import os, sys, time, argparse
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -21,6 +27,7 @@ ap.add_argument("--n", type=int, default=64); ap.add_argument("--family", defaul
 ap.add_argument("--tau", type=float, default=0.9); ap.add_argument("--gain", type=float, default=1000)
 ap.add_argument("--t-end", type=float, default=0.05); ap.add_argument("--extra", default="")
 ap.add_argument("--checkpoint", default=None, help="checkpoint file (rewritten every 120 s of wall time; a rerun resumes)")
+ap.add_argument("--R0", type=float, default=None, help="equivalent radius (default: the config's shape.equivalent_radius, 0.2)")
 args = ap.parse_args()
 numba.set_num_threads(1)
 from vesiflow.grid import Grid
@@ -31,10 +38,18 @@ from pathlib import Path
 cfg = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
 params = {**cfg["model"], **cfg["run"], "dt_gain": args.gain, "t_end": args.t_end,
           "checkpoint_every_seconds": 120.0 if args.checkpoint else None}
+def _value(text):
+    """An --extra value: a number, null (None), or a string (e.g. stabiliser_symbol=isotropic)."""
+    if text == "null":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        return text
 for kv in filter(None, args.extra.split(",")):
-    k, v = kv.split("="); params[k] = float(v)
+    k, v = kv.split("="); params[k] = _value(v)
 grid = Grid(args.n)
-phi = getattr(shapes, args.family)(grid, args.tau, R0=cfg["shape"]["equivalent_radius"])
+phi = getattr(shapes, args.family)(grid, args.tau, R0=args.R0 or cfg["shape"]["equivalent_radius"])
 acc = {"diag": 0.0, "n": 0}
 measure = diagnostics.measure
 def timed(*a, **k):
@@ -57,6 +72,7 @@ print(f"{vesiflow.__file__}: {args.family} {args.tau} n={args.n} gain={args.gain
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from step import _FFTW_R2R, floor_ms  # noqa: E402
 import statistics  # noqa: E402
+import numpy as np  # noqa: E402
 from vesiflow.numerics import fluid  # noqa: E402
 import step as _step  # noqa: E402
 _step.clock = time.process_time
@@ -64,5 +80,11 @@ ref = fluid.FluidSolver(grid, params["Re"], threads=1, **_FFTW_R2R)
 floor = statistics.median([floor_ms(ref) for _ in range(40)][5:])
 per_step = 1e3 * (cpu - acc["diag"]) / steps
 count = int(ds.redistance_count[-1]) if "redistance_count" in ds else 0
+from vesiflow.analysis.energy_law import energy_law  # noqa: E402
+law = energy_law(ds)
+e = ds.energy.values
+print(f"stop {ds.attrs.get('stop_reason')!r} at t = {float(ds.time[-1]):.4g}; e least {e.min():.6f} (t = {float(ds.time[e.argmin()]):.4g}), "
+      f"end {e[-1]:.6f}; thinnest part {np.nanmin(ds.min_thickness_cells.values):.2f} cells; energy law after the transient: "
+      f"largest rise {law.max_rise:.2e}, {law.rises} of {law.checked} records rising; time_axis {ds.attrs.get('time_axis')!r}", flush=True)
 print(f"per step outside diagnostics {per_step:.1f} ms CPU (setup, {count} redistancings and output included), "
       f"floor {floor:.1f} ms: ratio {per_step / floor:.2f}", flush=True)
