@@ -339,3 +339,43 @@ def test_fftw_wisdom_kept_between_runs(tmp_path, monkeypatch):
     on = simulate(_prolate(16), grid, {"t_end": 1.0, "max_steps": 3}, threads=1)
     assert path.read_bytes().startswith(b"(fftw-3")
     assert np.allclose(on.energy.values, off.energy.values, rtol=1e-12, atol=0.0)
+
+
+def _default_sweep_params():
+    """The default sweep's model and run sections (config/config.yaml), as the workflow merges them."""
+    from pathlib import Path
+
+    import yaml
+
+    cfg = yaml.safe_load((Path(__file__).resolve().parents[2] / "config" / "config.yaml").read_text())
+    return {**cfg["model"], **cfg["run"]}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tau, physical", [(0.70, True), (0.58, False)])
+def test_default_sweep_discocytes_keep_physical_time_where_resolved(tau, physical):
+    """The default sweep's discocytes at 64³ (R0 = 0.35; ~40–80 s of CPU each): τ = 0.70 (11.6
+    cells thick) is stepped at the selective slowdown's limit (84× the explicit step, ≤ 1.05 by
+    the fit; 860× before session 15) and reads physical; τ = 0.58 (5.5 cells by the run's
+    measure, under 4ε) keeps the accuracy step (~860×), at which its dimple holds (at 84× it
+    collapses: docs/validation.md, "Time accuracy", session 15), and its time_axis says why.
+    Both become stationary, keep the energy law after the transient (≤ 1e-4 per record, measured
+    ≤ 4.7e-5) and end within 0.5 % of their initial e, the branch's own shape (measured −0.04 %
+    and +0.01 %)."""
+    grid = Grid(64)
+    phi = shapes.discocyte(grid, tau, R0=0.35)
+    ds = simulate(phi, grid, _default_sweep_params(), threads=1)
+    assert ds.attrs["stop_reason"] == "stationary"
+    dt_expl = stepping.Stepper(grid, Params()).dt_bound()
+    gain = float(np.median(ds.dt.values[1:])) / dt_expl
+    axis = ds.attrs["time_axis"]
+    if physical:
+        assert gain == pytest.approx(84, rel=0.02) and axis == "physical"
+        assert ds.attrs["time_selective_slowdown"] <= 1.05 + 1e-9
+    else:
+        assert gain == pytest.approx(858, rel=0.02)
+        assert axis.startswith("not physical") and "thinnest part" in axis
+    law = energy_law.energy_law(ds)
+    assert law.checked > 10 and law.max_rise < energy_law.RISE_TOL
+    e = ds.energy.values
+    assert abs(e[-1] / e[0] - 1) < 5e-3
