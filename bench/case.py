@@ -7,8 +7,9 @@ counts from the resume). Prints one line: times, steps, the share of the CPU tim
 spent in diagnostics.measure, the final e, τ and area drift, the constraint's response solves,
 the redistancings; and a second line: the CPU time per step outside diagnostics (everything
 else the run did, its setup, redistancings and output included, over its steps) against the
-floor of ``bench/step.py`` (FFTW's 8 r2r transforms of one projection step, one thread),
-timed in the same process after the run.
+floor of ``bench/step.py`` (FFTW's 8 r2r transforms of one projection step, one thread), timed
+after every 10th step of the run on a separate solver's plans (the median; its time is not
+counted in the run's).
 
     python bench/case.py --n 64 --family prolate --tau 0.9 --gain 1000
     python bench/case.py --n 128 --family prolate --tau 0.9 --gain 1000 --checkpoint results/bench/case128.ckpt
@@ -61,23 +62,35 @@ init = stepping.Stepper.__init__
 def keep(self, *a, **k):
     init(self, *a, **k); holder["st"] = self
 stepping.Stepper.__init__ = keep
+# the floor of bench/step.py (FFTW's 8 r2r transforms of one projection step), timed after
+# every FLOOR_EVERY-th step of the run itself, so that it shares the machine's state with the
+# steps; its time is taken out of the run's
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import step as _step  # noqa: E402
+from vesiflow.numerics import fluid  # noqa: E402
+_step.clock = time.process_time
+FLOOR_EVERY = 10
+ref = fluid.FluidSolver(grid, params["Re"], threads=1, **_step._FFTW_R2R)
+floors = []
+step0 = stepping.Stepper.step
+def step_and_floor(self, state, dt, *a, **k):
+    out = step0(self, state, dt, *a, **k)
+    if out.step % FLOOR_EVERY == 0:
+        t0 = time.process_time(); floors.append(_step.floor_ms(ref)); acc["floor"] += time.process_time() - t0
+    return out
+stepping.Stepper.step = step_and_floor
+acc["floor"] = 0.0
 t0, c0 = time.perf_counter(), time.process_time()
 ds = sim.simulate(phi, grid, params, threads=1, checkpoint=args.checkpoint)
-wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+wall, cpu = time.perf_counter() - t0 - acc["floor"], time.process_time() - c0 - acc["floor"]
 steps = int(ds.step[-1])
 print(f"{vesiflow.__file__}: {args.family} {args.tau} n={args.n} gain={args.gain}: wall {wall:.1f} s, CPU {cpu:.1f} s, {steps} steps, "
       f"diagnostics {acc['diag']:.1f} s CPU in {acc['n']} records ({100*acc['diag']/cpu:.0f} %), "
       f"e {float(ds.energy[-1]):.9f} tau {float(ds.reduced_volume[-1]):.9f} area_drift {float(ds.area_drift[-1]):.6e} "
       f"load {os.getloadavg()[0]:.1f}; response solves {getattr(holder['st'], 'response_solves', 'n/a')}, CFL retries {holder['st'].rejections}", flush=True)
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from step import _FFTW_R2R, floor_ms  # noqa: E402
 import statistics  # noqa: E402
 import numpy as np  # noqa: E402
-from vesiflow.numerics import fluid  # noqa: E402
-import step as _step  # noqa: E402
-_step.clock = time.process_time
-ref = fluid.FluidSolver(grid, params["Re"], threads=1, **_FFTW_R2R)
-floor = statistics.median([floor_ms(ref) for _ in range(40)][5:])
+floor = statistics.median(floors) if floors else float("nan")
 per_step = 1e3 * (cpu - acc["diag"]) / steps
 count = int(ds.redistance_count[-1]) if "redistance_count" in ds else 0
 from vesiflow.analysis.energy_law import energy_law  # noqa: E402
@@ -87,4 +100,5 @@ print(f"stop {ds.attrs.get('stop_reason')!r} at t = {float(ds.time[-1]):.4g}; e 
       f"end {e[-1]:.6f}; thinnest part {np.nanmin(ds.min_thickness_cells.values):.2f} cells; energy law after the transient: "
       f"largest rise {law.max_rise:.2e}, {law.rises} of {law.checked} records rising; time_axis {ds.attrs.get('time_axis')!r}", flush=True)
 print(f"per step outside diagnostics {per_step:.1f} ms CPU (setup, {count} redistancings and output included), "
-      f"floor {floor:.1f} ms: ratio {per_step / floor:.2f}", flush=True)
+      f"floor {floor:.1f} ms (median of {len(floors)}, {min(floors, default=float('nan')):.1f}-{max(floors, default=float('nan')):.1f}, "
+      f"timed every {FLOOR_EVERY} steps during the run): ratio {per_step / floor:.2f}", flush=True)
