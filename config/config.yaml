@@ -25,7 +25,7 @@
 # (4.4 cells) than 4 eps: at physical-time steps its dimple collapses (the large step's stabiliser
 # holds it); nor for the stomatocytes (family_run below): at physical time (53x) they take 3300
 # steps, 8 min each, and are still not stationary at t = 0.05, so they take equilibrium-sized
-# steps (1000x; their transients about 19x slow). docs/validation.md, "Time accuracy", sessions
+# steps (1000x; time_axis says not physical). docs/validation.md, "Time accuracy", sessions
 # 13-15. config/equilibrium.yaml keeps the former stepping (equilibria only, a fifth of the steps).
 # Each run stops when stationary (window 0.01: max|u| < 0.1, e and tau changing by < 0.1 per unit
 # time, relative for e) or at the cap t = 0.05.
