@@ -276,6 +276,14 @@ def resolved_for_time(params: Params, thin_cells: float | None) -> bool:
     return thin_cells >= RESOLVED_THICKNESS_EPS * params.eps_cells
 
 
+def _limits_the_slowdown(params: Params) -> bool:
+    """Whether ``time_accuracy`` also bounds the selective symbol's slowdown (:func:`time_step_limits`'
+    ``"slowdown"``, for shapes that :func:`resolved_for_time` admits): stabilised steps, the
+    selective symbol, a ``time_accuracy``."""
+    return (params.time_accuracy is not None and params.time_stepping == "stabilised"
+            and params.stabiliser_symbol == "selective")
+
+
 def selective_step(params: Params, area: float) -> float:
     """The step at which the selective symbol's fitted slowdown of the shape of membrane ``area``
     (:func:`selective_slowdown`, R = √(area/4π)) is ``1 + time_accuracy``:
@@ -312,7 +320,7 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float,
     else:
         axis = (f"not physical: the shape relaxes about {slowdown:.3g}x slower than the explicit scheme's "
                 f"({'fitted model' if not math.isnan(sel) else 'estimated'}), dt*rate {x:.3g}; equilibria only")
-        if not math.isnan(sel) and params.time_accuracy is not None and not resolved_for_time(params, thin_cells):
+        if _limits_the_slowdown(params) and not resolved_for_time(params, thin_cells):
             axis += (f" (its thinnest part, {thin_cells:.2f} cells, is under {RESOLVED_THICKNESS_EPS:g} eps: "
                      f"the step is not limited by the slowdown, at which such a shape is unstable)")
     return {"time_shape_rate": rate, "time_shape_radius": radius, "time_dt_median": dt,
@@ -345,8 +353,7 @@ def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: f
     extra = {}
     if params.time_accuracy is not None and area is not None:
         extra["accuracy"] = params.time_accuracy / (params.dt_safety * shape_rate(params, area))
-        if (params.time_stepping == "stabilised" and params.stabiliser_symbol == "selective"
-                and resolved_for_time(params, thin_cells)):
+        if _limits_the_slowdown(params) and resolved_for_time(params, thin_cells):
             extra["slowdown"] = selective_step(params, area) / params.dt_safety
     h = grid.dx
     bending = C_BENDING * h ** 3 * params.Wc / params.alpha
