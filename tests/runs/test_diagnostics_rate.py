@@ -1,6 +1,6 @@
 """Which diagnostics rows carry the thickness and the gap (issue 19: the medial-ball searches are
-half the cost of a row, so the recorder takes them on the first, every THICKNESS_EVERY-th and the
-last row, and on every row near a pinch)."""
+a third of the cost of a row, so the recorder takes them on the first, every THICKNESS_EVERY-th
+and the last row, and on every row where the membrane can have come near a pinch)."""
 
 import math
 import warnings
@@ -20,7 +20,7 @@ def _measured(ds):
     return ~np.isnan(ds.min_thickness_cells.values)
 
 
-def test_thickness_on_the_first_every_fifth_and_the_last_row(tmp_path):
+def test_thickness_on_the_first_and_the_last_row_far_from_a_pinch(tmp_path):
     """A 24³ prolate (5 cells across its tips, beyond pinch_cells + THICKNESS_WATCH = 4 with
     pinch_cells 0); the last row, first recorded without the thickness, gets it at the end
     (in the dataset and the live file)."""
@@ -34,6 +34,9 @@ def test_thickness_on_the_first_every_fifth_and_the_last_row(tmp_path):
     rows = ds.sizes["time"]                      # t = 0 and steps 1..13
     assert rows == 14
     expected = np.array([k % diagnostics.THICKNESS_EVERY == 0 or k == rows - 1 for k in range(rows)])
+    assert expected.sum() == 2              # 14 rows < THICKNESS_EVERY: the first and the last
+    moved = 2 * diagnostics.travel_cells(ds.time.values, ds.max_velocity_steps.values, grid.dx)
+    assert ds.min_thickness_cells.values[0] - moved > diagnostics.THICKNESS_WATCH   # never near a pinch
     np.testing.assert_array_equal(_measured(ds), expected)
     np.testing.assert_array_equal(np.isnan(ds.min_gap_cells.values), ~expected)
     assert np.all(ds.min_thickness_cells.values[expected] > diagnostics.THICKNESS_WATCH)
@@ -53,6 +56,64 @@ def test_every_row_near_a_pinch():
                                     checkpoint_every_seconds=None))
     assert 8.0 - 5.0 < diagnostics.THICKNESS_WATCH
     assert _measured(ds).all()
+
+
+def test_travel_bounds_how_far_the_zero_set_moves():
+    """A 24³ prolate τ = 0.8 relaxing fast from its start (30 steps at gain 100): the zero set
+    moves by 0.56 cells at most (measured by ``redistance.zero_set_shift`` against the start);
+    ``travel_cells`` of the steps' speeds bounds it (measured 1.12: the √3 of a face velocity's
+    magnitude and the larger of two intervals' speeds), and is not vacuous (below 4× the shift)."""
+    from vesiflow.numerics import redistance
+
+    np.seterr(all="raise")
+    grid = Grid(24)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        phi = shapes.prolate(grid, 0.8, R0=0.2)
+    st = Stepper(grid, Params(dt_gain=100), threads=1)
+    state = st.initial_state(phi)
+    times, speeds = [0.0], [0.0]
+    for _ in range(30):
+        state = st.step(state, st.stable_dt(state))
+        times.append(state.t)
+        speeds.append(st.last_speed)
+    bound = diagnostics.travel_cells(times, speeds, grid.dx)
+    shift, _ = redistance.zero_set_shift(phi, redistance.signed_distance(state.phi, grid)[0], grid)
+    assert shift > 0.3
+    assert shift <= bound < 4 * shift
+    # a constant speed v over a time T: √3 v T / Δx
+    assert np.isclose(diagnostics.travel_cells([0.0, 0.5, 2.0], [3.0, 3.0, 3.0], 0.1), np.sqrt(3) * 3.0 * 2.0 / 0.1)
+    # each interval takes the larger of its and the previous row's speed
+    assert np.isclose(diagnostics.travel_cells([0.0, 1.0, 2.0], [4.0, 1.0, 2.0], 1.0), np.sqrt(3) * (4.0 + 2.0))
+    assert diagnostics.travel_cells([0.0], [5.0], 1.0) == 0.0
+
+
+def test_rows_near_a_pinch_by_the_travel_since_the_last_measurement():
+    """pinch_cells 0.2 cells short of the watch below the start's thickness: the first rows skip
+    the searches, and every row from the one where twice the travel since the last measured row
+    could have closed those 0.2 cells measures them (the recorder's rule recomputed from the
+    dataset's own columns), so the run measures some rows and skips others."""
+    grid = Grid(24)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        phi = shapes.prolate(grid, 0.9, R0=0.2)
+    first = diagnostics.thickness_and_gap(*(lambda st: (st, st.initial_state(phi)))(Stepper(grid, Params(), threads=1)))
+    pinch = first["min_thickness_cells"] - diagnostics.THICKNESS_WATCH - 0.2
+    ds = simulate(phi, grid, Params(t_end=1.0, max_steps=30, diagnostics_every=1, pinch_cells=pinch, dt_gain=100,
+                                    checkpoint_every_seconds=None))
+    measured = _measured(ds)
+    t, v = ds.time.values, ds.max_velocity_steps.values
+    expected = np.zeros_like(measured)
+    last = 0
+    for i in range(ds.sizes["time"]):
+        moved = 2 * diagnostics.travel_cells(t[last:i + 1], v[last:i + 1], grid.dx)
+        near = ds.min_thickness_cells.values[last] - moved < pinch + diagnostics.THICKNESS_WATCH
+        expected[i] = i == 0 or i == ds.sizes["time"] - 1 or i % diagnostics.THICKNESS_EVERY == 0 or near
+        if expected[i]:
+            last = i
+    np.testing.assert_array_equal(measured, expected)
+    assert 0 < (~measured).sum() and measured.sum() > 2
+    assert np.all(ds.redistance_count.values == 0)   # (the default never redistances in 30 steps)
 
 
 def test_euler_characteristic_on_the_box_equals_the_full_grid():

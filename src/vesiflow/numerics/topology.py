@@ -83,7 +83,7 @@ def medial_radii(points: np.ndarray, normals: np.ndarray, direction: float, tol:
     k_near = min(candidates, m)
     for it in range(max_iterations):
         rho = radius[active]
-        dist, idx = tree.query(points[active] + rho[:, None] * dirn[active], k=k_near, workers=-1)
+        dist, idx = tree.query(points[active] + rho[:, None] * dirn[active], k=k_near, workers=1)
         dist, idx = dist.reshape(active.size, k_near), idx.reshape(active.size, k_near)
         v = points[idx] - points[active][:, None, :]                       # (a, k, 3)
         vv = np.einsum("akj,akj->ak", v, v)

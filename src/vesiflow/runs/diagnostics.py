@@ -23,15 +23,42 @@ import numpy as np
 from vesiflow.numerics import fluid, integrals, mesh, topology
 from vesiflow.runs.variables import VARIABLES
 
-__all__ = ["DRIFT_REFERENCE", "THICKNESS_EVERY", "THICKNESS_WATCH", "VARIABLES", "measure"]
+__all__ = ["DRIFT_REFERENCE", "THICKNESS_EVERY", "THICKNESS_WATCH", "VARIABLES", "measure", "thickness_and_gap", "travel_cells"]
 
-#: the recorder measures the thickness and the gap (two medial-ball searches, 3/4 of the cost
-#: of a row at 64³) at the first row, every THICKNESS_EVERY-th row and the last one, and at
-#: every row while the last measured thickness or gap is below pinch_cells + THICKNESS_WATCH cells
-THICKNESS_EVERY = 10
+#: the recorder measures the thickness and the gap (two medial-ball searches, a third of the
+#: cost of a row at 64³) at the first row, every THICKNESS_EVERY-th row and the last one, and at
+#: every row where they could be within THICKNESS_WATCH cells of pinch_cells: where the last
+#: measured value, less twice the distance the membrane can have moved since (``travel_cells``),
+#: is below pinch_cells + THICKNESS_WATCH
+THICKNESS_EVERY = 50
 THICKNESS_WATCH = 4.0
 #: the t = 0 values the drifts are taken against (kept by the recorder and its checkpoints)
 DRIFT_REFERENCE = ("area", "volume", "area_mesh", "volume_mesh")
+
+
+def thickness_and_gap(stepper, state) -> dict:
+    """``min_thickness_cells`` and ``min_gap_cells`` of ``state`` (the two medial-ball searches
+    of :mod:`vesiflow.numerics.topology`), from membrane samples of the stepper's band-box
+    geometry (its ∇φ is the full grid's there)."""
+    grid, bg = stepper.grid, stepper.geometry(state)
+    samples = topology.surface_samples(bg.geometry.phi, bg.box_grid, bg.geometry.grad)
+    return {"min_thickness_cells": topology.min_thickness(state.phi, grid, samples) / grid.dx,
+            "min_gap_cells": topology.min_gap(state.phi, grid, samples) / grid.dx}
+
+
+def travel_cells(times, speeds, dx: float) -> float:
+    """An upper bound, in cells, on how far any point of the membrane has moved between the first
+    and the last of ``times`` (shape ``(m,)``, m ≥ 1), from ``speeds`` (shape ``(m,)``): row i's
+    ``max_velocity_steps``, the largest face velocity over the steps that ended in
+    (t_{i−1}, t_i]. The membrane moves with the velocity interpolated from the faces, whose
+    magnitude is at most √3 times the largest face component; the steps of an interval are
+    transported by their own velocity or the one before, so each interval takes the larger of
+    its row's and the previous row's speed."""
+    t = np.asarray(times, dtype=np.float64)
+    v = np.asarray(speeds, dtype=np.float64)
+    if t.size < 2:
+        return 0.0
+    return float(np.sqrt(3.0) * np.sum(np.maximum(v[1:], v[:-1]) * np.diff(t)) / dx)
 
 
 def measure(stepper, state, dt: float, reference: dict | None = None, thickness: bool = True) -> dict:
@@ -61,8 +88,6 @@ def measure(stepper, state, dt: float, reference: dict | None = None, thickness:
         e_area = 0.5 * params.area_constraint * s0 * (held / s0 - 1.0) ** 2
     band = geo.delta_field > 0
     stretch = geo.norm / (bg.r0 if bg.r0 is not None else 1.0)
-    # the membrane samples from the band box's geometry (its ∇φ is the full grid's there)
-    samples = topology.surface_samples(geo.phi, bg.box_grid, geo.grad) if thickness else None
     inside_outside_box = int(np.count_nonzero(state.phi < 0)) - int(np.count_nonzero(geo.phi < 0))
     return {
         "energy": en["willmore"] / (16 * np.pi),
@@ -87,8 +112,7 @@ def measure(stepper, state, dt: float, reference: dict | None = None, thickness:
         "max_divergence": max_divergence,
         "min_stretch": float(stretch[band].min()) if band.any() else np.nan,
         "max_stretch": float(stretch[band].max()) if band.any() else np.nan,
-        "min_thickness_cells": topology.min_thickness(state.phi, grid, samples) / grid.dx if thickness else np.nan,
-        "min_gap_cells": topology.min_gap(state.phi, grid, samples) / grid.dx if thickness else np.nan,
+        **(thickness_and_gap(stepper, state) if thickness else {"min_thickness_cells": np.nan, "min_gap_cells": np.nan}),
         "euler_characteristic": topology.euler_characteristic(state.phi if inside_outside_box else geo.phi),
         "redistance_count": int(state.extras.get("redistance_count", 0)),
         "redistance_shift": float(state.extras.get("redistance_shift", 0.0)),

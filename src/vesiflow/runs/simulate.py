@@ -74,8 +74,13 @@ class Observer:
 class DiagnosticsRecorder(Observer):
     """Records :data:`vesiflow.runs.diagnostics.VARIABLES` every ``every`` steps (and at t = 0 and the end);
     the thickness and the gap on the first, every :data:`~vesiflow.runs.diagnostics.THICKNESS_EVERY`-th
-    and the last row, and on every row while the last measured one is within
-    :data:`~vesiflow.runs.diagnostics.THICKNESS_WATCH` cells of ``pinch_cells`` (NaN on the others)."""
+    and the last row, and on every row where they could be within
+    :data:`~vesiflow.runs.diagnostics.THICKNESS_WATCH` cells of ``pinch_cells`` (NaN on the others):
+    the last measured value less twice :func:`~vesiflow.runs.diagnostics.travel_cells` since
+    (the two sides of a sheet or a neck approaching each other at the fluid's largest speed) and
+    twice the zero set's shift at each redistancing since (``redistance_shift``). So a skipped row
+    is one where the run could not have stopped at a pinch; the watch, 4 cells, is far above the
+    measurement's own error (a fraction of a cell)."""
 
     def __init__(self, every: int, live_path=None, pinch_cells: float = 0.0):
         self.every = int(every)
@@ -131,10 +136,12 @@ class DiagnosticsRecorder(Observer):
                 self.rows[-1] = diagnostics.measure(stepper, state, dt, self.reference, thickness=True)
                 self._write_live(self.rows[-1], rewrite=True)
             return
-        thickness = last or len(self.rows) % diagnostics.THICKNESS_EVERY == 0 or self._near_pinch()
-        row = diagnostics.measure(stepper, state, dt, self.reference, thickness=thickness)
+        row = diagnostics.measure(stepper, state, dt, self.reference, thickness=False)
         row["max_velocity_steps"] = max(self._steps_speed, row["max_velocity"])
         self._steps_speed = 0.0
+        self._dx = stepper.grid.dx
+        if last or len(self.rows) % diagnostics.THICKNESS_EVERY == 0 or self._near_pinch(row, state.t):
+            row.update(diagnostics.thickness_and_gap(stepper, state))
         if self.reference is None or len(self.reference) < len(diagnostics.DRIFT_REFERENCE):
             # the first row's values (those an older checkpoint lacks, from the first row after it)
             self.reference = {**{k: row[k] for k in diagnostics.DRIFT_REFERENCE}, **(self.reference or {})}
@@ -145,14 +152,23 @@ class DiagnosticsRecorder(Observer):
         self.rows.append(row)
         self._write_live(row)
 
-    def _near_pinch(self) -> bool:
-        """The last measured thickness or gap is within THICKNESS_WATCH cells of pinch_cells."""
+    def _near_pinch(self, row: dict, t_now: float) -> bool:
+        """The thickness or the gap, by its last measurement and the distance the membrane can
+        have moved since (``row``, at ``t_now``, the row about to be recorded), could be within
+        THICKNESS_WATCH cells of pinch_cells: the fluid's travel (both sides approaching) and the
+        zero set's shift at each redistancing since."""
         bound = self.pinch_cells + diagnostics.THICKNESS_WATCH
-        for name in ("min_thickness_cells", "min_gap_cells"):
-            measured = [r[name] for r in self.rows if not math.isnan(r[name])]
-            if measured and measured[-1] < bound:
-                return True
-        return False
+        k = max((i for i, r in enumerate(self.rows) if not math.isnan(r["min_thickness_cells"])), default=None)
+        if k is None:
+            return True
+        rows = self.rows[k:] + [row]
+        moved = 2.0 * diagnostics.travel_cells(self.times[k:] + [t_now], [r["max_velocity_steps"] for r in rows],
+                                               self._dx)
+        moved += 2.0 * sum(max(b["redistance_count"] - a["redistance_count"], 0) * b["redistance_shift"]
+                           for a, b in zip(rows[:-1], rows[1:]))
+        if not math.isfinite(moved):   # (rows restored from a checkpoint without the speeds)
+            return True
+        return any(self.rows[k][name] - moved < bound for name in ("min_thickness_cells", "min_gap_cells"))
 
     def start(self, stepper, state):
         if not self.rows:  # (a recorder restored from a checkpoint goes on where it was)
