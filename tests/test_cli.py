@@ -34,6 +34,25 @@ def test_init_run_reduce_round_trip(tmp_path):
     assert float(xr.load_dataset(summary).t_final) == pytest.approx(5e-5)
 
 
+def test_family_run_section_takes_the_initial_shape_family(tmp_path):
+    """--section model,run,family_run: the entry of the init file's family (here oblate) goes over
+    the run section, as the workflow does for a sweep case (workflow/rules/common.smk); without
+    family_run, or for a family it has no entry for, the run section alone."""
+    init = tmp_path / "init.nc"
+    with pytest.warns(UserWarning, match="curvature radius"):
+        assert main(["init", "oblate", "-n", "16", "--tau", "0.97", "--R0", "0.25", "-o", str(init)]) == 0
+    assert xr.load_dataset(init).attrs["family"] == "oblate"
+    params = tmp_path / "config.yaml"
+    params.write_text("model:\n  Re: 0.01\nrun:\n  t_end: 5.0e-5\n  dt: 5.0e-6\n"
+                      "family_run:\n  oblate: {t_end: 2.0e-5}\n  prolate: {t_end: 1.0e-5}\n")
+    steps = {}
+    for sections in ("model,run", "model,run,family_run"):
+        run = tmp_path / f"{sections.count(',')}.nc"
+        assert main(["run", str(init), "--params", str(params), "--section", sections, "-o", str(run)]) == 0
+        steps[sections] = int(xr.load_dataset(run).step.values[-1])
+    assert steps == {"model,run": 10, "model,run,family_run": 4}
+
+
 @pytest.mark.parametrize("yaml_text, args, message", [
     ("model:\n  Reynolds: 0.01\n", ["--section", "model"], "unknown parameter(s) ['Reynolds']"),
     ("run:\n  t_end: -1\n", ["--section", "run"], "t_end = -1 is out of range; allowed (0, inf)"),

@@ -24,9 +24,12 @@ class UsageError(ValueError):
     """Bad input: reported without a traceback, exit status 2."""
 
 
-def _load_params(path: str | None, section: str | None) -> dict:
+def _load_params(path: str | None, section: str | None, family: str | None = None) -> dict:
     """Parameters from a YAML file: the whole file, or the merge of the comma-separated
-    top-level sections (e.g. ``model,run`` of the workflow config)."""
+    top-level sections (e.g. ``model,run`` of the workflow config), in their order. The section
+    ``family_run`` (the workflow config's per-family run keys) contributes its entry for
+    ``family``, the initial shape's family (nothing when it has none), as the workflow does for
+    a sweep case."""
     if path is None:
         return {}
     import yaml
@@ -44,7 +47,13 @@ def _load_params(path: str | None, section: str | None) -> dict:
                 raise UsageError(f"parameter file {path} has no section {name!r} (sections: {sorted(data)})")
             if not isinstance(data[name], dict):
                 raise UsageError(f"section {name!r} of {path} must be a mapping")
-            merged.update(data[name])
+            part = data[name]
+            if name == "family_run":
+                part = part.get(family, {}) if family is not None else {}
+                if not isinstance(part, dict):
+                    raise UsageError(f"section family_run of {path}: the entry of {family!r} must be a mapping "
+                                     f"of run keys, got {part!r}")
+            merged.update(part)
         data = merged
     else:
         _refuse_sectioned(path, data)
@@ -101,11 +110,25 @@ def _cmd_init(args) -> None:
     write_netcdf(ds, args.output)
 
 
+def _input_family(path: str) -> str | None:
+    """The ``family`` attribute of an initial-shape file (None without one)."""
+    import xarray as xr
+
+    from vesiflow.runs.io import check_input_file
+
+    check_input_file(path, "initial shape")
+    with xr.open_dataset(path) as ds:
+        return ds.attrs.get("family")
+
+
 def _cmd_run(args) -> None:
     from vesiflow.model.params import Params
     from vesiflow.runs.cases import run_case
 
-    params = _load_params(args.params, args.section)
+    family = None
+    if args.section and "family_run" in args.section.split(","):
+        family = _input_family(args.input)
+    params = _load_params(args.params, args.section, family)
     for item in args.set or []:
         key, _, value = item.partition("=")
         if not _:
@@ -170,7 +193,9 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="relax an initial shape with the solver")
     p.add_argument("input", help="initial shape (netCDF from `vesiflow init`)")
     p.add_argument("--params", help="YAML file of solver parameters (vesiflow.model.params.Params fields)")
-    p.add_argument("--section", help="comma-separated sections of the YAML file to merge, e.g. model,run")
+    p.add_argument("--section", help="comma-separated sections of the YAML file to merge, e.g. model,run; "
+                   "family_run takes the workflow config's entry for the initial shape's family, as the sweep does "
+                   "(model,run,family_run)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one parameter")
     p.add_argument("--threads", type=int, default=None, help="FFTW threads")
     p.add_argument("-o", "--output", required=True, help="output run netCDF file")
