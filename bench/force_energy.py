@@ -1,7 +1,8 @@
 """Force–energy consistency of the run's model over N (issue 17, target 5): a table.
 
 For each N, the virtual-work error ``|dE/dt + ∫F·u| / Σ|F||u|Δx³`` (:mod:`vesiflow.analysis.verify`:
-dE/dt by a centred difference in t under φ_t = −u·Dφ, r0 held fixed) of the forces the runs use —
+dE/dt by a centred difference in t under φ_t = −u·Dφ and r0_t = −u·D r0, r0 a material field as in
+a run; D the forces' centred gradient) of the forces the runs use —
 bending eq 27 and the variational elastic force, renormalised delta, ε = 1.5Δx — for the smooth
 test flows of :func:`vesiflow.analysis.verify.velocity_fields` (``solenoidal``: a pure strain
 plus a divergence-free sine field, asymmetric; ``compressive``: div u ≠ 0; ``rotation``: rigid), on
@@ -27,7 +28,7 @@ import numpy as np
 
 from vesiflow.analysis import verify
 from vesiflow.grid import Grid
-from vesiflow.numerics import forces, redistance
+from vesiflow.numerics import _stencils, forces, redistance
 
 FIELDS = ("solenoidal", "compressive", "rotation")
 
@@ -47,20 +48,23 @@ def errors(n: int, version: str) -> dict:
     grid = Grid(n)
     phi, r0 = _phi(grid, version)
     geo = forces.MembraneGeometry(phi, grid)
+    r0 = np.ones(grid.shape) if r0 is None else r0
+    both = np.stack([phi, r0])   # the state a run transports: φ and the reference stretch r0
     cases = {
         "bending eq27": (forces.bending_force(None, grid, geometry=geo),
-                         lambda p: forces.bending_energy(p, grid), 1e-4),
+                         lambda pr: forces.bending_energy(pr[0], grid), 1e-4),
         "elastic variational": (forces.elastic_force(None, grid, form="variational", r0=r0, geometry=geo),
-                                lambda p: forces.elastic_energy(p, grid, r0=r0), 1e-5),
+                                lambda pr: forces.elastic_energy(pr[0], grid, r0=pr[1]), 1e-5),
     }
     us = verify.velocity_fields(grid)
     out = {}
     for name, (F, E, rel_step) in cases.items():
         for field in FIELDS:
             u = us[field]
-            phi_t = -np.einsum("i...,i...->...", u, geo.grad)
-            step = rel_step * grid.dx / np.abs(phi_t).max()
-            lhs = verify.energy_rate(E, phi, phi_t, step)
+            rates = np.stack([-np.einsum("i...,i...->...", u, geo.grad),
+                              -np.einsum("i...,i...->...", u, _stencils.gradient(r0, grid.spacing))])
+            step = rel_step * grid.dx / np.abs(rates[0]).max()
+            lhs = verify.energy_rate(E, both, rates, step)
             work = geo.integrate(np.einsum("i...,i...->...", F, u))
             scale = float(np.sum(np.sqrt(np.sum(F * F, axis=0)) * np.sqrt(np.sum(u * u, axis=0)))
                           * grid.cell_volume)

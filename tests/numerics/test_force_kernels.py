@@ -120,13 +120,21 @@ def test_kernels_equal_numpy_on_band_boxes(case, delta, monkeypatch):
     assert_roundoff(scattered(True), scattered(False), "box_force")
 
 
-def test_kernels_equal_numpy_with_a_reference_stretch(monkeypatch):
-    grid, phi = _case("ellipsoid")
+@pytest.mark.parametrize("case", ["ellipsoid", "walls"])
+def test_kernels_equal_numpy_with_a_reference_stretch(case, monkeypatch):
+    """A scalar and a field r0; the field's transport term (∂w/∂r0) D r0 included, with the
+    wall rows of D in the band for the walls case."""
+    grid, phi = _case(case)
     x, y, z = grid.mesh()
     r0_field = 1.0 + 0.05 * np.sin(7 * x + 3 * y) * np.cos(5 * z)
     for r0 in (0.9, r0_field):
         assert_paths_agree(phi, grid, "renormalised", monkeypatch, r0=r0)
         assert_paths_agree(phi, grid, "eq21", monkeypatch, r0=r0)
+    # the transport term is in both paths and not negligible
+    monkeypatch.setattr(forces, "_KERNELS", True)
+    with_term = forces.elastic_force(phi, grid, form="variational", r0=r0_field)
+    without = forces.elastic_force(phi, grid, form="variational", r0=r0_field, advected_r0=False)
+    assert np.abs(with_term - without).max() > 1e-3 * np.abs(without).max()
 
 
 def test_kernels_take_any_bending_and_elastic_law(monkeypatch):
@@ -194,9 +202,17 @@ def test_transposed_gradient_kernel_equals_gradient_transpose(grid, rng):
     g = rng.standard_normal((3,) + grid.shape)
     shape = grid.shape
     out = np.empty((3,) + shape)
-    _force_kernels.elastic_variational_force(w.reshape(-1), v.reshape(3, -1), g.reshape(3, -1), shape,
-                                             _force_kernels.axes(shape, grid.spacing), out.reshape(3, -1))
+    none = np.ones(1)
+    _force_kernels.elastic_variational_force(w.reshape(-1), v.reshape(3, -1), g.reshape(3, -1), none, none, False,
+                                             shape, _force_kernels.axes(shape, grid.spacing), out.reshape(3, -1))
     assert_roundoff(out, (w + forces.gradient_transpose(v, grid)) * g)
+    # with a transported r0: plus w_ref D r0, the wall rows of D included
+    w_ref = rng.standard_normal(shape)
+    r0 = rng.standard_normal(shape)
+    _force_kernels.elastic_variational_force(w.reshape(-1), v.reshape(3, -1), g.reshape(3, -1), w_ref.reshape(-1),
+                                             r0.reshape(-1), True, shape, _force_kernels.axes(shape, grid.spacing),
+                                             out.reshape(3, -1))
+    assert_roundoff(out, (w + forces.gradient_transpose(v, grid)) * g + w_ref * _stencils.gradient(r0, grid.spacing))
 
 
 def test_exact_reciprocals_only_for_powers_of_two():

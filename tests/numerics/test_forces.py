@@ -397,7 +397,7 @@ def test_elastic_variational_form_identity_to_round_off(delta, eps):
 
 def test_elastic_variational_identity_with_walls_and_reference_stretch(rng):
     # A wavy sheet crossing four walls (the wall rows of D and Dᵀ are in play), a reference
-    # stretch field r0 and a non-linear law: still the exact discrete gradient.
+    # stretch field r0 held fixed and a non-linear law: still the exact discrete gradient.
     grid = Grid((20, 16, 18))
     X, Y, Z = grid.mesh()
     phi = (Z - 0.5 + 0.05 * np.sin(2 * np.pi * X)) * (1.2 + 0.1 * np.cos(2 * np.pi * Y))
@@ -406,7 +406,7 @@ def test_elastic_variational_identity_with_walls_and_reference_stretch(rng):
                             dW=lambda s: 2 * (s - 1.0) + 2.0 * (s - 1.0) ** 3)
     u = rng.standard_normal((3,) + grid.shape)     # any (even rough) velocity
     for delta in regularization.DELTA_FORMS:
-        F = forces.elastic_force(phi, grid, law=law, form="variational", r0=r0, delta=delta)
+        F = forces.elastic_force(phi, grid, law=law, form="variational", r0=r0, delta=delta, advected_r0=False)
         band = regularization.delta(phi, grid, form=delta) > 0
         assert band[0].any() and band[:, 0].any()  # the band meets the walls x = 0 and y = 0
         phi_t = -np.einsum("i...,i...->...", u, _stencils.gradient(phi, grid.spacing))
@@ -414,6 +414,35 @@ def test_elastic_variational_identity_with_walls_and_reference_stretch(rng):
         lhs = verify.energy_rate(E, phi, phi_t, 1e-5 * grid.dx / np.abs(phi_t).max())
         work = np.sum(F * u) * grid.cell_volume
         assert abs(lhs + work) < 1e-9 * verify._work_scale(F, u, grid), (delta, lhs, -work)
+
+
+def test_elastic_variational_identity_with_the_reference_stretch_transported(rng):
+    """r0 is a material field, transported with φ: under φ_t = −u·Dφ and r0_t = −u·D r0 the
+    variational force, its r0 part η (W − sW′) D r0 included, is the exact gradient (the same
+    sheet, walls, r0 and law as above; bound 1e-9 of Σ|F||u|, the finite difference's floor).
+    Without the r0 part the rate misses by the work of that part (measured 3e-4 of Σ|F||u| with
+    the renormalised delta), far above that floor."""
+    grid = Grid((20, 16, 18))
+    X, Y, Z = grid.mesh()
+    phi = (Z - 0.5 + 0.05 * np.sin(2 * np.pi * X)) * (1.2 + 0.1 * np.cos(2 * np.pi * Y))
+    r0 = 1.0 + 0.2 * np.sin(2 * np.pi * (X + Y)) + 0.1 * np.cos(2 * np.pi * Z)
+    law = forces.ElasticLaw(W=lambda s: (s - 1.0) ** 2 + 0.5 * (s - 1.0) ** 4,
+                            dW=lambda s: 2 * (s - 1.0) + 2.0 * (s - 1.0) ** 3)
+    u = rng.standard_normal((3,) + grid.shape)
+    for delta in regularization.DELTA_FORMS:
+        F = forces.elastic_force(phi, grid, law=law, form="variational", r0=r0, delta=delta)
+        F_fixed = forces.elastic_force(phi, grid, law=law, form="variational", r0=r0, delta=delta, advected_r0=False)
+        both = np.stack([phi, r0])
+        rates = np.stack([-np.einsum("i...,i...->...", u, _stencils.gradient(f, grid.spacing)) for f in both])
+        E = lambda pr: forces.elastic_energy(pr[0], grid, law=law, r0=pr[1], delta=delta)  # noqa: E731
+        lhs = verify.energy_rate(E, both, rates, 1e-5 * grid.dx / np.abs(rates).max())
+        scale = verify._work_scale(F, u, grid)
+        assert abs(lhs + np.sum(F * u) * grid.cell_volume) < 1e-9 * scale, delta
+        assert abs(lhs + np.sum(F_fixed * u) * grid.cell_volume) > 1e-5 * scale, delta
+    # a scalar r0 has no transport: the two forces are the same
+    F1 = forces.elastic_force(phi, grid, law=law, form="variational", r0=1.1)
+    np.testing.assert_array_equal(F1, forces.elastic_force(phi, grid, law=law, form="variational", r0=1.1,
+                                                           advected_r0=False))
 
 
 def _area_rates(n, u_of):

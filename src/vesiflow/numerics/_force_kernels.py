@@ -346,9 +346,11 @@ def eq27_force(a, da, gda, H, G, n, dlt, shape, axes, out):
 # elastic, variational form
 # =====================================================================================
 @njit(parallel=True, cache=True)
-def elastic_partials(phi, norm, near, n, w_r0, dw, eps, floor, eq21, w_phi, v):
-    """``w_phi`` ← ∂_φ w and ``v`` (3, N) ← (∂w/∂|g|) n of the elastic energy density w(φ, Dφ)
-    (``forces._elastic_density``), from ``w_r0`` = W(s) r0 and ``dw`` = W'(s), s = |∇φ|/r0.
+def elastic_partials(phi, norm, near, n, w_r0, dw, r0, advect, eps, floor, eq21, w_phi, v, w_ref):
+    """``w_phi`` ← ∂_φ w and ``v`` (3, N) ← (∂w/∂|g|) n of the elastic energy density w(φ, Dφ, r0)
+    (``forces._elastic_density``), from ``w_r0`` = W(s) r0 and ``dw`` = W'(s), s = |∇φ|/r0; with
+    ``advect``, ``w_ref`` ← ∂w/∂r0 = η (W − s W') from the field ``r0`` (else ``w_ref`` and ``r0``
+    are not read or written).
 
     eq 21: η = ζ(σ)/ε, σ = φ/ε: w_φ = W r0 ζ'(σ)/ε², w_|g| = W' η;
     renormalised: η = ζ(σ)/(ε|g|), σ = φ/(|g|ε): with η' = ζ'(σ)/(ε|g|),
@@ -362,6 +364,8 @@ def elastic_partials(phi, norm, near, n, w_r0, dw, eps, floor, eq21, w_phi, v):
         m = _band_cells(phi, norm, near, eps, floor, eq21, lo, hi, idx, sv)
         w_phi[lo:hi] = 0.0
         v[:, lo:hi] = 0.0
+        if advect:
+            w_ref[lo:hi] = 0.0
         for t in range(m):
             c, s = idx[t], sv[t]
             if eq21:
@@ -379,11 +383,15 @@ def elastic_partials(phi, norm, near, n, w_r0, dw, eps, floor, eq21, w_phi, v):
             v[0, c] = wn * n[0, c]
             v[1, c] = wn * n[1, c]
             v[2, c] = wn * n[2, c]
+            if advect:
+                st = max(norm[c], floor) / r0[c]
+                w_ref[c] = zeta * (w_r0[c] / r0[c] - st * dw[c])
 
 
 @njit(parallel=True, cache=True)
-def elastic_variational_force(w_phi, v, grad, shape, axes, out):
-    """``out`` (3, N) ← (w_phi + Dᵀv) Dφ, Dᵀv = Σ_a D_aᵀ v_a (:func:`_d1t`) summed over a = x, y, z."""
+def elastic_variational_force(w_phi, v, grad, w_ref, r0, advect, shape, axes, out):
+    """``out`` (3, N) ← (w_phi + Dᵀv) Dφ, Dᵀv = Σ_a D_aᵀ v_a (:func:`_d1t`) summed over a = x, y, z;
+    with ``advect``, plus ``w_ref`` D r0 (:func:`_d1`) where ``w_ref`` ≠ 0."""
     nx, ny, nz = shape
     ax, ay, az = axes
     vx, vy, vz = v[0], v[1], v[2]
@@ -398,6 +406,11 @@ def elastic_variational_force(w_phi, v, grad, shape, axes, out):
                 out[0, c] = var * grad[0, c]
                 out[1, c] = var * grad[1, c]
                 out[2, c] = var * grad[2, c]
+                if advect and w_ref[c] != 0.0:
+                    wr = w_ref[c]
+                    out[0, c] += wr * _d1(r0, c, i, ax)
+                    out[1, c] += wr * _d1(r0, c, j, ay)
+                    out[2, c] += wr * _d1(r0, c, k, az)
 
 
 # =====================================================================================
@@ -487,14 +500,19 @@ def bending_eq27(a, da, H, G, n, spacing, dlt=None):
     return out
 
 
-def elastic_variational(phi, norm, near, n, grad, w_r0, dw, spacing, eps: float, floor: float, eq21: bool):
-    """The variational elastic force ``(∂_φ w + Dᵀ(∂_g w)) Dφ``, ``(3, *phi.shape)``."""
+def elastic_variational(phi, norm, near, n, grad, w_r0, dw, spacing, eps: float, floor: float, eq21: bool,
+                        r0=None):
+    """The variational elastic force ``(∂_φ w + Dᵀ(∂_g w)) Dφ``, ``(3, *phi.shape)``, plus
+    ``(∂w/∂r0) D r0`` for a field ``r0`` (of ``phi.shape``; None: left out)."""
     shape = _shape(phi)
     w_phi = np.empty(shape)
     v = np.empty((3,) + shape)
-    elastic_partials(_flat(phi), _flat(norm), _mask(near), _vec(n), _flat(w_r0), _flat(dw), float(eps),
-                     float(floor), bool(eq21), w_phi.reshape(-1), v.reshape(3, -1))
+    advect = r0 is not None
+    r0f = _flat(r0) if advect else np.ones(1)
+    w_ref = np.empty(int(np.prod(shape)) if advect else 1)
+    elastic_partials(_flat(phi), _flat(norm), _mask(near), _vec(n), _flat(w_r0), _flat(dw), r0f, advect,
+                     float(eps), float(floor), bool(eq21), w_phi.reshape(-1), v.reshape(3, -1), w_ref)
     out = np.empty((3,) + shape)
-    elastic_variational_force(w_phi.reshape(-1), v.reshape(3, -1), _vec(grad), shape, axes(shape, spacing),
-                              out.reshape(3, -1))
+    elastic_variational_force(w_phi.reshape(-1), v.reshape(3, -1), _vec(grad), w_ref, r0f, advect, shape,
+                              axes(shape, spacing), out.reshape(3, -1))
     return out

@@ -606,10 +606,28 @@ def _elastic_density(geo: MembraneGeometry, law: ElasticLaw, r0, derivatives: bo
     return w, w_phi, w_norm
 
 
-def _elastic_variational_kernel(geo: MembraneGeometry, law: ElasticLaw, r0) -> np.ndarray | None:
-    """``elastic_variation(...) * Dφ`` by :func:`vesiflow.numerics._force_kernels.elastic_variational`
-    (the chain of :func:`_elastic_density` and :func:`gradient_transpose`); None when the
-    kernels are off or the law's values are not real."""
+def _reference_stretch_force(geo: MembraneGeometry, law: ElasticLaw, r0) -> np.ndarray | float:
+    """``(∂w/∂r0) D r0 = η (W(s) − s W'(s)) D r0``, shape ``(3, *grid.shape)`` (0 for a scalar
+    r0): the part of the variational elastic force that comes from the transport of r0. The
+    energy density w = W(|Dφ|/r0) r0 η of :func:`_elastic_density` depends on r0 at its own cell
+    only, so under r0_t = −u·D r0 the energy changes by −Σ (∂w/∂r0) (D r0)·u Δx³, as it changes
+    by −Σ F_φ·u Δx³ under φ_t = −u·Dφ. D is the centred gradient of ``_stencils``, the one the
+    φ part uses."""
+    if np.ndim(r0) == 0:
+        return 0.0
+    s = geo.safe_norm / r0
+    q, _ = regularization.scaled_distance(geo.phi, geo.grid, geo.eps, geo.delta_form, geo.norm, geo.near)
+    zeta = regularization.cutoff(q)
+    eta = zeta / geo.eps if geo.delta_form == "eq21" else zeta / (geo.eps * geo.safe_norm)
+    coef = eta * (law.W(s) - s * law.dW(s))
+    return coef * _stencils.gradient(r0, geo.grid.spacing)
+
+
+def _elastic_variational_kernel(geo: MembraneGeometry, law: ElasticLaw, r0, advected_r0: bool) -> np.ndarray | None:
+    """``elastic_variation(...) * Dφ`` (+ :func:`_reference_stretch_force` with ``advected_r0``
+    and a field r0) by :func:`vesiflow.numerics._force_kernels.elastic_variational` (the chain of
+    :func:`_elastic_density` and :func:`gradient_transpose`); None when the kernels are off or
+    the law's values are not real."""
     if not _KERNELS:
         return None
     s = geo.safe_norm / r0
@@ -618,9 +636,10 @@ def _elastic_variational_kernel(geo: MembraneGeometry, law: ElasticLaw, r0) -> n
     if dw is None:
         return None
     w_r0 = w * r0
+    field = advected_r0 and np.ndim(r0) > 0
     out = _force_kernels.elastic_variational(geo.phi, geo.norm, geo.near, geo.n, geo.grad, w_r0, dw,
                                              geo.grid.spacing, geo.eps, levelset.GRAD_FLOOR,
-                                             geo.delta_form == "eq21")
+                                             geo.delta_form == "eq21", r0 if field else None)
     return _finite(out, "elastic force")
 
 
@@ -722,17 +741,19 @@ def elastic_variation(phi: np.ndarray | None, grid: Grid, lam: float = 1.0, *, l
 
 def elastic_force(phi: np.ndarray | None, grid: Grid, lam: float = 1.0, *, law: ElasticLaw | None = None,
                   form: str = "paper", r0=None, delta: str | None = None, eps: float | None = None,
-                  geometry: MembraneGeometry | None = None) -> np.ndarray:
+                  geometry: MembraneGeometry | None = None, advected_r0: bool = True) -> np.ndarray:
     """Elastic (area) force density, shape ``(3, *grid.shape)`` (§3.1).
 
     ``form="paper"``: ``F_e = (∇_Γ σ − σ H n) δ_ε`` with ``σ = W'(|∇φ|/r0)`` (= E'(|∇φ|) =
     λ(|∇φ| − 1) for the linear law at r0 = 1). Virtual work modulo a pressure gradient
     (exact for divergence-free u in the continuum, see the module doc).
 
-    ``form="variational"``: ``F = [(∂E_h/∂φ)/Δx³] Dφ`` (:func:`elastic_variation`), for which
-    ``d/dt E_h = −Σ F·u Δx³`` exactly under ``φ_t = −u·Dφ`` (D the centred gradient of
-    ``_stencils``; r0 fixed). A normal force; it differs from the paper's form by a gradient
-    in the continuum.
+    ``form="variational"``: ``F = [(∂E_h/∂φ)/Δx³] Dφ + (∂w/∂r0) D r0`` (:func:`elastic_variation`;
+    w the energy density, ∂w/∂r0 = η (W − sW′)), for which ``d/dt E_h = −Σ F·u Δx³`` exactly
+    under ``φ_t = −u·Dφ`` and ``r0_t = −u·D r0`` (D the centred gradient of ``_stencils``): the
+    reference stretch is a material field, transported with φ. ``advected_r0=False`` leaves out
+    the r0 part (the gradient with r0 held fixed). The φ part is a normal force; it differs from
+    the paper's form by a gradient in the continuum.
 
     ``lam``: λ of the linear law (ignored when ``law`` is given); ``r0``: reference stretch
     (None = 1, scalar, or ``grid.shape`` field, e.g. an advected ``|∇φ0|``).
@@ -741,11 +762,11 @@ def elastic_force(phi: np.ndarray | None, grid: Grid, lam: float = 1.0, *, law: 
     law = _elastic_law(lam, law)
     r0 = _reference_stretch(r0, grid)
     if _check_elastic_form(form) == "variational":
-        force = _elastic_variational_kernel(geo, law, r0)
+        force = _elastic_variational_kernel(geo, law, r0, advected_r0)
         if force is not None:
             return force
-        var = elastic_variation(None, grid, law=law, r0=r0, delta=delta, eps=eps, geometry=geo)
-        return var * geo.grad
+        force = elastic_variation(None, grid, law=law, r0=r0, delta=delta, eps=eps, geometry=geo) * geo.grad
+        return force + _reference_stretch_force(geo, law, r0) if advected_r0 else force
     sigma = law.dW(geo.norm / r0)
     return (geo.tangential_gradient(sigma) - (sigma * geo.H) * geo.n) * geo.delta_field
 
