@@ -15,7 +15,7 @@ counted in the run's).
     python bench/case.py --n 128 --family prolate --tau 0.9 --gain 1000 --checkpoint results/bench/case128.ckpt
     python bench/case.py --n 64 --family discocyte --tau 0.58 --R0 0.35 --t-end 0.04 --extra dt_gain=84,stationary_window=null
 
-``--fixed-r0-force``: the elastic force without the transport of r0 (the force before session 16).
+``--r0-transport-force``: the elastic force with the transport of r0 (``elastic_r0_transport``).
 ``--extra k=v,...`` sets Params fields (numbers, ``null``, or words such as
 ``stabiliser_symbol=isotropic``) over the config's; ``--R0`` the shape's equivalent radius. A
 third line gives the stop, the least and final e, the thinnest part, the energy law after the
@@ -30,16 +30,12 @@ ap.add_argument("--tau", type=float, default=0.9); ap.add_argument("--gain", typ
 ap.add_argument("--t-end", type=float, default=0.05); ap.add_argument("--extra", default="")
 ap.add_argument("--checkpoint", default=None, help="checkpoint file (rewritten every 120 s of wall time; a rerun resumes)")
 ap.add_argument("--R0", type=float, default=None, help="equivalent radius (default: the config's shape.equivalent_radius, 0.2)")
-ap.add_argument("--fixed-r0-force", action="store_true",
-                help="the variational elastic force without the transport of r0 (before session 16)")
+ap.add_argument("--r0-transport-force", action="store_true",
+                help="the variational elastic force with the transport of r0 (Params.elastic_r0_transport)")
 args = ap.parse_args()
 numba.set_num_threads(1)
 from vesiflow.grid import Grid
 from vesiflow.model import shapes
-from vesiflow.numerics import forces
-if args.fixed_r0_force:
-    import functools
-    forces.elastic_force = functools.partial(forces.elastic_force, advected_r0=False)
 from vesiflow.runs import diagnostics, simulate as sim
 import vesiflow
 from pathlib import Path
@@ -54,6 +50,8 @@ def _value(text):
         return float(text)
     except ValueError:
         return text
+if args.r0_transport_force:
+    params["elastic_r0_transport"] = True
 for kv in filter(None, args.extra.split(",")):
     k, v = kv.split("="); params[k] = _value(v)
 grid = Grid(args.n)

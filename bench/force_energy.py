@@ -1,8 +1,9 @@
 """Force–energy consistency of the run's model over N (issue 17, target 5): a table.
 
 For each N, the virtual-work error ``|dE/dt + ∫F·u| / Σ|F||u|Δx³`` (:mod:`vesiflow.analysis.verify`:
-dE/dt by a centred difference in t under φ_t = −u·Dφ and r0_t = −u·D r0, r0 a material field as in
-a run; D the forces' centred gradient) of the forces the runs use —
+dE/dt by a centred difference in t under φ_t = −u·Dφ, r0 held fixed; for the force with the
+transport of r0 (``Params.elastic_r0_transport``) also under r0_t = −u·D r0; D the forces'
+centred gradient) of the forces the runs use —
 bending eq 27 and the variational elastic force, renormalised delta, ε = 1.5Δx — for the smooth
 test flows of :func:`vesiflow.analysis.verify.velocity_fields` (``solenoidal``: a pure strain
 plus a divergence-free sine field, asymmetric; ``compressive``: div u ≠ 0; ``rotation``: rigid), on
@@ -55,14 +56,18 @@ def errors(n: int, version: str) -> dict:
                          lambda pr: forces.bending_energy(pr[0], grid), 1e-4),
         "elastic variational": (forces.elastic_force(None, grid, form="variational", r0=r0, geometry=geo),
                                 lambda pr: forces.elastic_energy(pr[0], grid, r0=pr[1]), 1e-5),
+        "elastic variational, r0 transported": (
+            forces.elastic_force(None, grid, form="variational", r0=r0, geometry=geo, advected_r0=True),
+            lambda pr: forces.elastic_energy(pr[0], grid, r0=pr[1]), 1e-5),
     }
     us = verify.velocity_fields(grid)
     out = {}
     for name, (F, E, rel_step) in cases.items():
         for field in FIELDS:
             u = us[field]
-            rates = np.stack([-np.einsum("i...,i...->...", u, geo.grad),
-                              -np.einsum("i...,i...->...", u, _stencils.gradient(r0, grid.spacing))])
+            r0_t = (-np.einsum("i...,i...->...", u, _stencils.gradient(r0, grid.spacing))
+                    if "r0 transported" in name else np.zeros(grid.shape))
+            rates = np.stack([-np.einsum("i...,i...->...", u, geo.grad), r0_t])
             step = rel_step * grid.dx / np.abs(rates[0]).max()
             lhs = verify.energy_rate(E, both, rates, step)
             work = geo.integrate(np.einsum("i...,i...->...", F, u))

@@ -20,9 +20,8 @@ global area constraint κ = 1e6, stabilised steps) unless ``--kappa 0``:
 ``--redistance-tolerance X`` ``Params.redistance_tolerance`` (redistance at a check only when
 the band has distorted by X since the last redistancing), ``--redistance-spread``
 ``Params.redistance_spread``;
-``--fixed-r0-force`` drops the transport of r0 from the variational elastic force (the force
-before session 16: the gradient with r0 held fixed; it replaces ``forces.elastic_force`` in this
-process by its ``advected_r0=False`` form).
+``--r0-transport-force`` adds the transport of r0 to the variational elastic force
+(``Params.elastic_r0_transport``; without it, the default, the gradient with r0 held fixed).
 ``--no-thin-safeguard`` redistances everywhere, also in sheets thinner than ~8 cells (the
 experiment behind the safeguard of :mod:`vesiflow.numerics.redistance`; it replaces
 ``redistance.redistance`` in this process by its ``keep_thin=False`` form).
@@ -56,7 +55,7 @@ from _paper_runs import PAPER_CASES, paper_shape  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
 from vesiflow.model import shapes  # noqa: E402
 from vesiflow.model.params import Params  # noqa: E402
-from vesiflow.numerics import forces, redistance  # noqa: E402
+from vesiflow.numerics import redistance  # noqa: E402
 from vesiflow.runs.simulate import SimulationError, simulate  # noqa: E402
 
 CASES = {"prolate": dict(n=32, gain=100.0, t_end=1.0, every=50),
@@ -166,7 +165,7 @@ def main(argv=None):
     ap.add_argument("--constraint-area", choices=("regularised", "corrected"), default="regularised",
                     help="Params.constraint_area: the area the constraint holds")
     ap.add_argument("--no-thin-safeguard", action="store_true")
-    ap.add_argument("--fixed-r0-force", action="store_true")
+    ap.add_argument("--r0-transport-force", action="store_true")
     ap.add_argument("--family", help="--case sweep: the shape family (shapes.family)")
     ap.add_argument("--tau", type=float, help="--case sweep: the reduced volume")
     ap.add_argument("--r0", type=float, default=0.2, help="--case sweep: the equivalent radius R0")
@@ -183,8 +182,6 @@ def main(argv=None):
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     if a.no_thin_safeguard:
         redistance.redistance = functools.partial(redistance.redistance, keep_thin=False)
-    if a.fixed_r0_force:
-        forces.elastic_force = functools.partial(forces.elastic_force, advected_r0=False)
     c = CASES[a.case]
     n, gain, t_end = a.n or c["n"], a.gain or c["gain"], a.t_end or c["t_end"]
     grid = Grid(n)
@@ -192,12 +189,13 @@ def main(argv=None):
     p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, area_constraint=a.kappa,
                diagnostics_every=a.every or c["every"], redistance_every=a.redistance_every,
                redistance_tolerance=a.redistance_tolerance, redistance_spread=a.redistance_spread,
-               constraint_area=a.constraint_area, checkpoint_every_seconds=300.0, **(SWEEP_RUN if a.case == "sweep" else {}))
+               constraint_area=a.constraint_area, elastic_r0_transport=a.r0_transport_force,
+               checkpoint_every_seconds=300.0, **(SWEEP_RUN if a.case == "sweep" else {}))
     label = (f"{a.case}{' ' + a.family + ' tau=' + str(a.tau) if a.family else ''} N={n} gain={gain:g} kappa={a.kappa:g} t_end={t_end:g} "
              f"redistance_every={a.redistance_every}" +
              (f" redistance_tolerance={a.redistance_tolerance:g}" if a.redistance_tolerance is not None else "") +
              (" spread" if a.redistance_spread else "") + (" no-thin-safeguard" if a.no_thin_safeguard else "") +
-             (" fixed-r0-force" if a.fixed_r0_force else "") +
+             (" r0-transport-force" if a.r0_transport_force else "") +
              (f" constraint_area={a.constraint_area}" if a.constraint_area != "regularised" else ""))
     t0 = time.perf_counter()
     try:

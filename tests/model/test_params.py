@@ -20,6 +20,7 @@ def test_paper_defaults():
     ("Re", "fast", r"Re must be a number"),
     ("delta_form", "gauss", r"delta_form = 'gauss' is not allowed"),
     ("transport_scheme", "rk4", r"transport_scheme = 'rk4' is not allowed"),
+    ("elastic_r0_transport", "yes", r"elastic_r0_transport must be true or false"),
 ])
 def test_bad_values_name_the_field_and_range(field, value, match):
     with pytest.raises(ValueError, match=match):
@@ -29,3 +30,9 @@ def test_bad_values_name_the_field_and_range(field, value, match):
 def test_unknown_keys_are_refused():
     with pytest.raises(ValueError, match=r"unknown parameter\(s\) \['reynolds'\]"):
         Params.from_dict({"reynolds": 1.0})
+
+
+def test_r0_transport_needs_the_variational_elastic_force():
+    assert Params().elastic_r0_transport is False
+    with pytest.raises(ValueError, match="elastic_r0_transport = true needs elastic_form = 'variational'"):
+        Params(elastic_r0_transport=True, elastic_form="paper")

@@ -544,3 +544,24 @@ def test_spread_redistancing_removes_most_of_the_kick_near_rest():
     at_once, spread = excess(False), excess(True)
     assert at_once > 0.005
     assert spread < 0.5 * at_once
+
+
+def test_elastic_r0_transport_adds_the_r0_term_to_the_run_force():
+    """``Params.elastic_r0_transport``: the stepper's elastic force is
+    ``forces.elastic_force(..., advected_r0=True)`` (the r0 term η(W − sW′) D r0 added) on a
+    state whose r0 varies; off (the default) it is the fixed-r0 gradient."""
+    from vesiflow.numerics import forces
+
+    grid = Grid(24)
+    phi = shapes.sphere(grid, 0.3)
+    x, y, z = grid.mesh()
+    r0 = 1.0 + 0.1 * np.sin(7 * x) * np.cos(5 * y)
+    out = {}
+    for flag in (False, True):
+        bg = stepping.BandGeometry(phi, grid, Params(elastic_r0_transport=flag), r0)
+        _, elastic = bg.membrane_forces()
+        ref = forces.elastic_force(None, bg.box_grid, form="variational", r0=bg.r0, geometry=bg.geometry,
+                                   advected_r0=flag) / Params().We
+        np.testing.assert_allclose(elastic, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        out[flag] = elastic
+    assert np.abs(out[True] - out[False]).max() > 1e-3 * np.abs(out[False]).max()

@@ -28,14 +28,15 @@ def assert_roundoff(actual, reference, name=""):
     np.testing.assert_allclose(actual, reference, rtol=0, atol=RTOL * max(scale, 1e-300), err_msg=name)
 
 
-def _fields(phi, grid, delta, kernels, monkeypatch, *, law=None, r0=None, elastic_law=None):
+def _fields(phi, grid, delta, kernels, monkeypatch, *, law=None, r0=None, elastic_law=None, advected_r0=False):
     """Everything the kernels compute, by the kernels (``kernels``) or the numpy path."""
     monkeypatch.setattr(forces, "_KERNELS", kernels)
     geo = forces.MembraneGeometry(phi, grid, delta=delta)
     out = {name: getattr(geo, name) for name in ("grad", "norm", "n", "H", "G", "delta_field")}
     out["density"] = forces.bending_density(None, grid, law=law, geometry=geo)
     out["bending"] = forces.bending_force(None, grid, law=law, geometry=geo)
-    out["elastic"] = forces.elastic_force(None, grid, law=elastic_law, form="variational", r0=r0, geometry=geo)
+    out["elastic"] = forces.elastic_force(None, grid, law=elastic_law, form="variational", r0=r0, geometry=geo,
+                                          advected_r0=advected_r0)
     return out
 
 
@@ -128,11 +129,12 @@ def test_kernels_equal_numpy_with_a_reference_stretch(case, monkeypatch):
     x, y, z = grid.mesh()
     r0_field = 1.0 + 0.05 * np.sin(7 * x + 3 * y) * np.cos(5 * z)
     for r0 in (0.9, r0_field):
-        assert_paths_agree(phi, grid, "renormalised", monkeypatch, r0=r0)
-        assert_paths_agree(phi, grid, "eq21", monkeypatch, r0=r0)
+        for advected in (False, True):
+            assert_paths_agree(phi, grid, "renormalised", monkeypatch, r0=r0, advected_r0=advected)
+            assert_paths_agree(phi, grid, "eq21", monkeypatch, r0=r0, advected_r0=advected)
     # the transport term is in both paths and not negligible
     monkeypatch.setattr(forces, "_KERNELS", True)
-    with_term = forces.elastic_force(phi, grid, form="variational", r0=r0_field)
+    with_term = forces.elastic_force(phi, grid, form="variational", r0=r0_field, advected_r0=True)
     without = forces.elastic_force(phi, grid, form="variational", r0=r0_field, advected_r0=False)
     assert np.abs(with_term - without).max() > 1e-3 * np.abs(without).max()
 

@@ -418,7 +418,8 @@ def test_elastic_variational_identity_with_walls_and_reference_stretch(rng):
 
 def test_elastic_variational_identity_with_the_reference_stretch_transported(rng):
     """r0 is a material field, transported with φ: under φ_t = −u·Dφ and r0_t = −u·D r0 the
-    variational force, its r0 part η (W − sW′) D r0 included, is the exact gradient (the same
+    variational force with ``advected_r0`` (``Params.elastic_r0_transport``), its r0 part
+    η (W − sW′) D r0 included, is the exact gradient (the same
     sheet, walls, r0 and law as above; bound 1e-9 of Σ|F||u|, the finite difference's floor).
     Without the r0 part the rate misses by the work of that part (measured 3e-4 of Σ|F||u| with
     the renormalised delta), far above that floor."""
@@ -430,7 +431,7 @@ def test_elastic_variational_identity_with_the_reference_stretch_transported(rng
                             dW=lambda s: 2 * (s - 1.0) + 2.0 * (s - 1.0) ** 3)
     u = rng.standard_normal((3,) + grid.shape)
     for delta in regularization.DELTA_FORMS:
-        F = forces.elastic_force(phi, grid, law=law, form="variational", r0=r0, delta=delta)
+        F = forces.elastic_force(phi, grid, law=law, form="variational", r0=r0, delta=delta, advected_r0=True)
         F_fixed = forces.elastic_force(phi, grid, law=law, form="variational", r0=r0, delta=delta, advected_r0=False)
         both = np.stack([phi, r0])
         rates = np.stack([-np.einsum("i...,i...->...", u, _stencils.gradient(f, grid.spacing)) for f in both])
@@ -440,9 +441,8 @@ def test_elastic_variational_identity_with_the_reference_stretch_transported(rng
         assert abs(lhs + np.sum(F * u) * grid.cell_volume) < 1e-9 * scale, delta
         assert abs(lhs + np.sum(F_fixed * u) * grid.cell_volume) > 1e-5 * scale, delta
     # a scalar r0 has no transport: the two forces are the same
-    F1 = forces.elastic_force(phi, grid, law=law, form="variational", r0=1.1)
-    np.testing.assert_array_equal(F1, forces.elastic_force(phi, grid, law=law, form="variational", r0=1.1,
-                                                           advected_r0=False))
+    F1 = forces.elastic_force(phi, grid, law=law, form="variational", r0=1.1, advected_r0=True)
+    np.testing.assert_array_equal(F1, forces.elastic_force(phi, grid, law=law, form="variational", r0=1.1))
 
 
 def _area_rates(n, u_of):

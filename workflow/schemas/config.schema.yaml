@@ -125,6 +125,9 @@ properties:
       elastic_form:
         description: elastic force discretisation
         enum: [variational, paper]
+      elastic_r0_transport:
+        description: variational elastic force only - add the transport of r0 (eta (W - s W') D r0), the exact gradient with phi and r0 transported; false (default) = r0 held fixed (docs/validation.md, session 16)
+        enum: [false, true]
       bending_form:
         description: bending force discretisation (eq27 = the paper's; variational = exact variation of the discrete energy)
         enum: [eq27, eq2, variational]

@@ -31,6 +31,7 @@ _CHOICES = {
     "stabiliser_symbol": ("isotropic", "selective"),
     "semi_implicit": (False, True),
     "redistance_spread": (False, True),
+    "elastic_r0_transport": (False, True),
 }
 
 # (lower, upper, lower_inclusive, upper_inclusive) for numeric fields; None = unbounded
@@ -188,6 +189,14 @@ class Params:
     on the whole level set, static geometry included; docs/validation.md, "The semi-implicit
     bending force"), so no configuration sets it.
 
+    ``elastic_r0_transport`` (default false): the variational elastic force also takes the
+    transport of r0, η(W − sW′) D r0 (:func:`vesiflow.numerics.forces.elastic_force`,
+    ``advected_r0``), which makes it the exact gradient of the discrete stretching energy under the
+    transport of φ and r0. Not the default: the part along the normal grows where r0 varies
+    across the band, and the paper's parameters at 32³ then blow up or pinch; in redistanced runs
+    of the paper's shapes it settles the dumbbell sooner (docs/validation.md, "Session 16: the
+    elastic force with the transport of r0").
+
     ``redistance_every``: every this many steps φ is replaced by the signed distance of its zero
     set and r0 is multiplied by |∇φ̃|/|∇φ| near the membrane, so that the stretch |∇φ|/r0 is
     carried over (:mod:`vesiflow.numerics.redistance`; needs ``elastic_form = "variational"``);
@@ -223,6 +232,7 @@ class Params:
     eps_cells: float = 1.5
     delta_form: str = "renormalised"
     elastic_form: str = "variational"
+    elastic_r0_transport: bool = False
     bending_form: str = "eq27"
     transport_scheme: str = "euler"
     weno_weights: str = "js"
@@ -274,7 +284,7 @@ class Params:
                     raise ValueError(f"filter_order = {value!r} is not allowed; choose one of {_FILTER_ORDERS} (0: no filter)")
                 object.__setattr__(self, f.name, int(value))
                 continue
-            if f.name in ("semi_implicit", "redistance_spread"):
+            if f.name in ("semi_implicit", "redistance_spread", "elastic_r0_transport"):
                 if not isinstance(value, bool):
                     raise ValueError(f"{f.name} must be true or false, got {value!r}")
                 continue
@@ -303,6 +313,9 @@ class Params:
         if self.semi_implicit and self.lam > 0 and self.elastic_form != "variational":
             raise ValueError(f"semi_implicit = true needs elastic_form = 'variational' (the stretch is carried into "
                              f"r0 on the predicted level set), got elastic_form = {self.elastic_form!r}")
+        if self.elastic_r0_transport and self.elastic_form != "variational":
+            raise ValueError(f"elastic_r0_transport = true needs elastic_form = 'variational' (the paper's form has "
+                             f"no reference stretch field), got elastic_form = {self.elastic_form!r}")
         if self.redistance_every and self.elastic_form != "variational":
             raise ValueError(f"redistance_every = {self.redistance_every} needs elastic_form = 'variational' "
                              f"(the stretch is carried over into its reference stretch r0), got elastic_form = "

@@ -569,7 +569,8 @@ class BandGeometry:
         bending = forces.bending_force(None, bg, p.alpha, p.c0, form=p.bending_form, geometry=geo) / p.Wc
         if p.lam <= 0:
             return bending, 0.0
-        return bending, forces.elastic_force(None, bg, p.lam, form=p.elastic_form, r0=self.r0, geometry=geo) / p.We
+        return bending, forces.elastic_force(None, bg, p.lam, form=p.elastic_form, r0=self.r0, geometry=geo,
+                                               advected_r0=p.elastic_r0_transport) / p.We
 
     def box_force(self, reference_area: float | None = None, area: float | None = None) -> np.ndarray:
         """``F_c/Wc + F_e/We`` (+ the area constraint, less the resultant when

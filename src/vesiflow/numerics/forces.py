@@ -741,19 +741,19 @@ def elastic_variation(phi: np.ndarray | None, grid: Grid, lam: float = 1.0, *, l
 
 def elastic_force(phi: np.ndarray | None, grid: Grid, lam: float = 1.0, *, law: ElasticLaw | None = None,
                   form: str = "paper", r0=None, delta: str | None = None, eps: float | None = None,
-                  geometry: MembraneGeometry | None = None, advected_r0: bool = True) -> np.ndarray:
+                  geometry: MembraneGeometry | None = None, advected_r0: bool = False) -> np.ndarray:
     """Elastic (area) force density, shape ``(3, *grid.shape)`` (§3.1).
 
     ``form="paper"``: ``F_e = (∇_Γ σ − σ H n) δ_ε`` with ``σ = W'(|∇φ|/r0)`` (= E'(|∇φ|) =
     λ(|∇φ| − 1) for the linear law at r0 = 1). Virtual work modulo a pressure gradient
     (exact for divergence-free u in the continuum, see the module doc).
 
-    ``form="variational"``: ``F = [(∂E_h/∂φ)/Δx³] Dφ + (∂w/∂r0) D r0`` (:func:`elastic_variation`;
-    w the energy density, ∂w/∂r0 = η (W − sW′)), for which ``d/dt E_h = −Σ F·u Δx³`` exactly
-    under ``φ_t = −u·Dφ`` and ``r0_t = −u·D r0`` (D the centred gradient of ``_stencils``): the
-    reference stretch is a material field, transported with φ. ``advected_r0=False`` leaves out
-    the r0 part (the gradient with r0 held fixed). The φ part is a normal force; it differs from
-    the paper's form by a gradient in the continuum.
+    ``form="variational"``: ``F = [(∂E_h/∂φ)/Δx³] Dφ`` (:func:`elastic_variation`), for which
+    ``d/dt E_h = −Σ F·u Δx³`` exactly under ``φ_t = −u·Dφ`` with r0 held fixed (D the centred
+    gradient of ``_stencils``); a normal force, which differs from the paper's form by a gradient
+    in the continuum. ``advected_r0=True`` adds ``(∂w/∂r0) D r0`` (w the energy density,
+    ∂w/∂r0 = η (W − sW′)), for which the identity holds with r0 transported too,
+    ``r0_t = −u·D r0`` (``Params.elastic_r0_transport``; not the default, see there).
 
     ``lam``: λ of the linear law (ignored when ``law`` is given); ``r0``: reference stretch
     (None = 1, scalar, or ``grid.shape`` field, e.g. an advected ``|∇φ0|``).
