@@ -115,7 +115,8 @@ def test_fingerprint_of_an_earlier_version_still_matches():
     assert ckpt.fingerprint(phi, grid, Params(constraint_area="corrected", **kappa)) != \
         ckpt.fingerprint(phi, grid, Params(**kappa))
     for kw in ({"stabiliser_symbol": "selective"}, {"stabiliser_margin": 0.5}, {"time_accuracy": 0.05},
-               {"time_stepping": "stabilised", "semi_implicit": True}, {"semi_implicit_bending": 2.0}):
+               {"time_stepping": "stabilised", "semi_implicit": True}, {"semi_implicit_bending": 2.0},
+               {"elastic_r0_transport": True}):
         assert ckpt.fingerprint(phi, grid, Params(**kw)) != ckpt.fingerprint(phi, grid, Params())
 
 

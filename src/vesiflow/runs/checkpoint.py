@@ -51,7 +51,9 @@ _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0,
                 # timeacc (issue 18)
                 "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None,
                 "semi_implicit": False, "semi_implicit_bending": 1.0,
-                "semi_implicit_stretching": 0.0}
+                "semi_implicit_stretching": 0.0,
+                # the elastic force's r0 term (issue 17, session 16): off, the force of before
+                "elastic_r0_transport": False}
 #: parameters that play no part unless another one is set (name → (that parameter, its off
 #: value)): left out of the fingerprint while it is off
 _ONLY_WITH = {"constraint_area": ("area_constraint", 0.0)}
