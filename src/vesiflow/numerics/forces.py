@@ -580,15 +580,23 @@ def _reference_stretch(r0, grid: Grid) -> np.ndarray | float:
     return r0
 
 
+def _elastic_weight(geo: MembraneGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """``(q, η)`` of the stretching energy density w = W(s) r0 η: the scaled distance q of the
+    delta and η = (1/ε) ζ(φ/ε) (eq 21) or (1/ε) ζ(φ/(|∇φ|ε)) / |∇φ| (renormalised)."""
+    q, _ = regularization.scaled_distance(geo.phi, geo.grid, geo.eps, geo.delta_form, geo.norm, geo.near)
+    if geo.delta_form == "eq21":
+        return q, regularization.cutoff(q) / geo.eps
+    return q, regularization.cutoff(q) / (geo.eps * geo.safe_norm)
+
+
 def _elastic_density(geo: MembraneGeometry, law: ElasticLaw, r0, derivatives: bool):
     """Energy density w(φ, Dφ) of E_h and, if asked, (∂w/∂φ, ∂w/∂|g|) at the cells."""
     eps = geo.eps
     norm = geo.safe_norm
     s = norm / r0
     W = law.W(s)
-    q, _ = regularization.scaled_distance(geo.phi, geo.grid, eps, geo.delta_form, geo.norm, geo.near)
+    q, zeta = _elastic_weight(geo)
     if geo.delta_form == "eq21":
-        zeta = regularization.cutoff(q) / eps                    # η = (1/ε) ζ(φ/ε)
         w = W * r0 * zeta
         if not derivatives:
             return w
@@ -596,7 +604,6 @@ def _elastic_density(geo: MembraneGeometry, law: ElasticLaw, r0, derivatives: bo
         w_phi = W * r0 * dzeta
         w_norm = law.dW(s) * zeta
     else:
-        zeta = regularization.cutoff(q) / (eps * norm)           # η = (1/ε) ζ(φ/(|∇φ|ε)) / |∇φ|
         w = W * r0 * zeta
         if not derivatives:
             return w
@@ -616,9 +623,7 @@ def _reference_stretch_force(geo: MembraneGeometry, law: ElasticLaw, r0) -> np.n
     if np.ndim(r0) == 0:
         return 0.0
     s = geo.safe_norm / r0
-    q, _ = regularization.scaled_distance(geo.phi, geo.grid, geo.eps, geo.delta_form, geo.norm, geo.near)
-    zeta = regularization.cutoff(q)
-    eta = zeta / geo.eps if geo.delta_form == "eq21" else zeta / (geo.eps * geo.safe_norm)
+    _, eta = _elastic_weight(geo)
     coef = eta * (law.W(s) - s * law.dW(s))
     return coef * _stencils.gradient(r0, geo.grid.spacing)
 
