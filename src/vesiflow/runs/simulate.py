@@ -132,15 +132,15 @@ class DiagnosticsRecorder(Observer):
     def _record(self, stepper, state, dt, last=False):
         if self.times and state.t == self.times[-1]:
             if last and math.isnan(self.rows[-1]["min_thickness_cells"]):
-                # the last row was recorded without the thickness: measure it again with it
-                self.rows[-1] = diagnostics.measure(stepper, state, dt, self.reference, thickness=True)
+                # the last row was recorded without the thickness: add it
+                self.rows[-1].update(diagnostics.thickness_and_gap(stepper, state))
                 self._write_live(self.rows[-1], rewrite=True)
             return
         row = diagnostics.measure(stepper, state, dt, self.reference, thickness=False)
         row["max_velocity_steps"] = max(self._steps_speed, row["max_velocity"])
         self._steps_speed = 0.0
-        self._dx = stepper.grid.dx
-        if last or len(self.rows) % diagnostics.THICKNESS_EVERY == 0 or self._near_pinch(row, state.t):
+        if (last or len(self.rows) % diagnostics.THICKNESS_EVERY == 0
+                or self._near_pinch(row, state.t, stepper.grid.dx)):
             row.update(diagnostics.thickness_and_gap(stepper, state))
         if self.reference is None or len(self.reference) < len(diagnostics.DRIFT_REFERENCE):
             # the first row's values (those an older checkpoint lacks, from the first row after it)
@@ -152,18 +152,18 @@ class DiagnosticsRecorder(Observer):
         self.rows.append(row)
         self._write_live(row)
 
-    def _near_pinch(self, row: dict, t_now: float) -> bool:
+    def _near_pinch(self, row: dict, t_now: float, dx: float) -> bool:
         """The thickness or the gap, by its last measurement and the distance the membrane can
-        have moved since (``row``, at ``t_now``, the row about to be recorded), could be within
-        THICKNESS_WATCH cells of pinch_cells: the fluid's travel (both sides approaching) and the
-        zero set's shift at each redistancing since."""
+        have moved since (``row``, at ``t_now``, the row about to be recorded; ``dx`` the grid
+        spacing), could be within THICKNESS_WATCH cells of pinch_cells: the fluid's travel (both
+        sides approaching) and the zero set's shift at each redistancing since."""
         bound = self.pinch_cells + diagnostics.THICKNESS_WATCH
-        k = max((i for i, r in enumerate(self.rows) if not math.isnan(r["min_thickness_cells"])), default=None)
+        k = next((i for i in range(len(self.rows) - 1, -1, -1)
+                  if not math.isnan(self.rows[i]["min_thickness_cells"])), None)
         if k is None:
             return True
         rows = self.rows[k:] + [row]
-        moved = 2.0 * diagnostics.travel_cells(self.times[k:] + [t_now], [r["max_velocity_steps"] for r in rows],
-                                               self._dx)
+        moved = 2.0 * diagnostics.travel_cells(self.times[k:] + [t_now], [r["max_velocity_steps"] for r in rows], dx)
         moved += 2.0 * sum(max(b["redistance_count"] - a["redistance_count"], 0) * b["redistance_shift"]
                            for a, b in zip(rows[:-1], rows[1:]))
         if not math.isfinite(moved):   # (rows restored from a checkpoint without the speeds)
