@@ -21,7 +21,7 @@ symbol of :func:`vesiflow.model.stepping.stabiliser_cut`; ``semi``, ``semi+isotr
 without / with the volume stabiliser's stretching term of that symbol, model-rate factor
 ``--si-bending``) and each ``--accuracy`` (the
 ``time_accuracy`` tolerance; ``none`` = the gain alone sets dt); ``--redistance K`` gives the
-stabilised runs ``redistance_every`` K too (default 0: as in production). Columns: the median dt, its
+stabilised runs ``redistance_every`` K too (default 0), ``--transport`` their ``transport_scheme``. Columns: the median dt, its
 ratio to the explicit step (dt_safety · the bending limit, the explicit run's own dt), the
 steps, the fitted rate and its ratio to r_explicit, the fit's rms residual relative to |A|, the
 symbol's slowdown factor at the shape scale k = 1/R (``shape_slowdown``) and the wall time.
@@ -161,6 +161,8 @@ def main(argv=None):
                     help="redistance_every of the stabilised runs (0: never)")
     ap.add_argument("--spread", action="store_true",
                     help="redistance_spread of the stabilised runs (with --redistance)")
+    ap.add_argument("--transport", default=Params().transport_scheme,
+                    help="transport_scheme of the stabilised runs (euler, ab2, ssp-rk3)")
     ap.add_argument("--cache", default=None, help="JSON file for the explicit reference (default: none)")
     ap.add_argument("--dump", default=None, help="npz file for every run's (t, Q) series")
     a = ap.parse_args(argv)
@@ -201,7 +203,7 @@ def main(argv=None):
     te_e = crossing_time(t, q, early)
     series = {"explicit_t": t, "explicit_q": q}
     print(f"N = {a.n}, R = {a.radius:g}, Re = {a.re:g}, t_end = {a.t_end:g}, fit on {a.t_skip:g} <= t <= {a.t_fit_end:g}, "
-          f"margin {a.margin}, reference {a.reference}, stabilised redistance_every {a.redistance}{' spread' if a.spread else ''}; t_1/e (t_.6): Q falls to Q(0)/e (Q(0)/sqrt(e)); "
+          f"margin {a.margin}, reference {a.reference}, stabilised redistance_every {a.redistance}{' spread' if a.spread else ''}, transport {a.transport}; t_1/e (t_.6): Q falls to Q(0)/e (Q(0)/sqrt(e)); "
           f"curve_err: max |Q - Q_reference| / Q_reference(0)")
     head = (f"{'scheme':<11}{'symbol':<11}{'accuracy':>9}{'gain':>7}{'dt':>10}{'dt/dt_expl':>11}{'steps':>7}"
             f"{'rate':>9}{'rate/expl':>10}{'fit_rms':>9}{'t1e/t1e':>9}{'t.6/t.6':>9}{'curve_err':>10}{'slowdown':>9}{'wall_s':>8}")
@@ -213,7 +215,7 @@ def main(argv=None):
             for g in (float(x) for x in a.gains.split(",")):
                 p = Params(time_stepping="stabilised", dt_gain=g, time_accuracy=None if acc == "none" else float(acc),
                            stabiliser_margin=a.margin, redistance_every=a.redistance,
-                           redistance_spread=a.spread, **variant(sym, a), **base)
+                           redistance_spread=a.spread, transport_scheme=a.transport, **variant(sym, a), **base)
                 try:
                     ts, qs, dts, wall = relax(grid, p, a.t_end, a.threads, a.radius)
                 except FloatingPointError as err:

@@ -132,8 +132,8 @@ properties:
         description: bending force discretisation (eq27 = the paper's; variational = exact variation of the discrete energy)
         enum: [eq27, eq2, variational]
       transport_scheme:
-        description: time integrator of the WENO5 transport
-        enum: [euler, ssp-rk3]
+        description: time integrator of the WENO5 transport of phi and r0 (euler = the paper's; ssp-rk3 = three stages, velocity frozen; ab2 = second-order Adams-Bashforth on the transport tendency, the coupled step second order)
+        enum: [euler, ssp-rk3, ab2]
       weno_weights:
         description: nonlinear weights of the WENO5 transport (js = Jiang-Shu, the paper's; z = WENO-Z, Borges et al. 2008)
         enum: [js, z]

@@ -19,7 +19,7 @@ _CHOICES = {
     "delta_form": ("renormalised", "eq21"),
     "elastic_form": ("variational", "paper"),
     "bending_form": ("eq27", "eq2", "variational"),
-    "transport_scheme": ("euler", "ssp-rk3"),
+    "transport_scheme": ("euler", "ssp-rk3", "ab2"),
     "weno_weights": ("js", "z"),
     "boundary": ("wall", "periodic"),
     "time_stepping": ("explicit", "stabilised"),
@@ -104,6 +104,13 @@ class Params:
     vesicle or the narrowest gap between two of its sheets (:mod:`vesiflow.numerics.topology`) falls
     below this many cells (0: never), and always when the Euler characteristic of the enclosed
     region changes (the membrane punched through, pinched off or fused).
+
+    ``transport_scheme``: the time integrator of the WENO5 transport of φ and r0: ``"euler"``
+    (the paper's, default), ``"ssp-rk3"`` (three stages with the velocity frozen: the advection
+    third order, the coupled step still first order) or ``"ab2"`` (second-order Adams–Bashforth on
+    the transport's tendency, which the fluid's velocity of the step's shape drives: the coupled
+    step second order in the Stokes regime, no extra solve; the tendency of the step before is
+    kept in the state; :func:`vesiflow.numerics.transport.adams_bashforth2`).
 
     ``weno_weights``: the nonlinear weights of the WENO5 transport of φ and r0, ``"js"``
     (Jiang & Shu 1996, the paper's scheme, default) or ``"z"`` (Borges et al. 2008, closer to the

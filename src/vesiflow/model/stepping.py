@@ -946,25 +946,61 @@ class Stepper:
         """The slices on which φ and r0 are transported (:attr:`BandGeometry.transport_slices`),
         or None for the whole grid: with ``box=False``, periodic walls or the SSP-RK3 scheme
         (whose stages would need the box grown by 3 cells per stage)."""
-        if not self.box or self.periodic or self.params.transport_scheme != "euler":
+        if not self.box or self.periodic or self.params.transport_scheme == "ssp-rk3":
             return None
         return geo.transport_slices
 
     def _transport(self, state, geo, v, dt):
-        """``(φⁿ⁺¹, r0ⁿ⁺¹)`` (r0 None without a reference stretch) by WENO5 with the cell-centre
-        velocity ``v`` (on :meth:`_transport_box`, or the whole grid). On the box both fields go
-        through one pass (:func:`vesiflow.numerics.transport.advect_box`, the full-grid step
-        there to round-off) and keep their values outside it: the far field stays the level
-        set it was (same sign, the membrane never leaves the box), only not advected."""
+        """``(φⁿ⁺¹, r0ⁿ⁺¹, history)`` (r0 None without a reference stretch) by WENO5 with the
+        cell-centre velocity ``v`` (on :meth:`_transport_box`, or the whole grid). On the box
+        both fields go through one pass (:func:`vesiflow.numerics.transport.advect_box`, the
+        full-grid step there to round-off) and keep their values outside it: the far field
+        stays the level set it was (same sign, the membrane never leaves the box), only not
+        advected. ``history``: the extras of :meth:`_adams_bashforth` (``transport_scheme="ab2"``),
+        else empty."""
         scheme, weights = self.params.transport_scheme, self.params.weno_weights
         fields = [state.phi] if state.r0 is None else [state.phi, state.r0]
         tbox = self._transport_box(geo)
         if tbox is not None:
             new = transport.advect_box(fields, v, self.grid, dt, tbox, weights=weights)
         else:
-            new = [transport.advect(f, v, self.grid, dt, scheme, periodic=self.periodic, weights=weights)
-                   for f in fields]
-        return new[0], (new[1] if len(new) > 1 else None)
+            new = [transport.advect(f, v, self.grid, dt, "euler" if scheme == "ab2" else scheme,
+                                    periodic=self.periodic, weights=weights) for f in fields]
+        history = {}
+        if scheme == "ab2":
+            new, history = self._adams_bashforth(state, fields, new, dt, tbox)
+        return new[0], (new[1] if len(new) > 1 else None), history
+
+    def _adams_bashforth(self, state, fields, euler, dt, tbox):
+        """``transport_scheme="ab2"``: the Euler steps ``euler`` of ``fields`` (φ and r0) made
+        second-order Adams–Bashforth steps (:func:`vesiflow.numerics.transport.adams_bashforth2`)
+        with the tendencies of the step before, kept in ``state.extras`` on that step's transport
+        box: ``ab2_dt``, ``ab2_box`` (int (3, 2), lo/hi per axis), ``ab2_phi`` and ``ab2_r0``
+        (box-shaped). The correction is applied where this step's box and the last one overlap
+        (the cells without a tendency of the step before, at the edges of a moving box, take the
+        Euler step; they are ≥ ``TRANSPORT_MARGIN`` cells from the band) and nowhere on the
+        first step, after a redistancing applied at once, or on a state without the history.
+        Returns the new fields (the Euler arrays, corrected in place) and this step's history."""
+        box = tbox if tbox is not None else tuple(slice(0, n) for n in self.grid.shape)
+        lo = np.array([sl.start for sl in box], dtype=np.int64)
+        hi = np.array([sl.stop for sl in box], dtype=np.int64)
+        prev = state.extras
+        have = "ab2_dt" in prev and "ab2_phi" in prev and (len(fields) == 1 or "ab2_r0" in prev)
+        history = {"ab2_dt": float(dt), "ab2_box": np.stack([lo, hi], axis=1)}
+        if have:
+            pbox = np.asarray(prev["ab2_box"], dtype=np.int64)
+            a, b = np.maximum(lo, pbox[:, 0]), np.minimum(hi, pbox[:, 1])
+            have = bool(np.all(a < b))
+        for name, field, out in zip(("ab2_phi", "ab2_r0"), fields, euler):
+            step, tendency = transport.adams_bashforth2(out[box], field[box], dt)
+            history[name] = tendency
+            if have:
+                here = tuple(slice(int(x - l), int(y - l)) for x, y, l in zip(a, b, lo))
+                there = tuple(slice(int(x - l), int(y - l)) for x, y, l in zip(a, b, pbox[:, 0]))
+                corrected, _ = transport.adams_bashforth2(out[box][here], field[box][here], dt,
+                                                          prev[name][there], prev["ab2_dt"])
+                out[box][here] = corrected
+        return euler, history
 
     def step(self, state: State, dt: float, adaptive: bool | None = None) -> State:
         """One step of size at most ``dt``; returns the new state (the old arrays are not
@@ -990,7 +1026,7 @@ class Stepper:
         self.last_speed = self._speed_of(u)
         self._speed = None
         t0 = self._lap("fluid", t0)
-        phi, r0 = self._transport(state, geo, v, dt)
+        phi, r0, history = self._transport(state, geo, v, dt)
         t0 = self._lap("transport", t0)
         if self.lowpass is not None:   # in place: phi and r0 are this step's new arrays
             sigma = min(1.0, dt / self.params.filter_time)
@@ -1005,10 +1041,14 @@ class Stepper:
                 extras = self.spread_redistancing(phi, extras)
             else:
                 phi, r0, extras = self.redistance(phi, r0, extras)
+                history = {}    # φ jumped: the tendency of this step is not that of the next
         if extras.get("redistance_left", 0) > 0:
             phi, r0, extras = self.apply_spread(phi, r0, extras)
         if extras is not bias:
             self._lap("redistance", t0)
+        if history or "ab2_dt" in extras:
+            extras = {k: v for k, v in extras.items() if not k.startswith("ab2_")}
+            extras.update(history)
         return State(phi=phi, u=u, p=p, t=state.t + dt, step=state.step + 1, r0=r0, extras=extras)
 
     def _predicted_force(self, state: State, dt: float):

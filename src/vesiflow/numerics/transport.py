@@ -12,6 +12,9 @@ space and explicit Euler scheme in time." This module provides
   strong-stability-preserving Runge–Kutta scheme of Shu & Osher (1988), "ssp-rk3";
 * :func:`advect_box` — an explicit Euler step of several fields by the same velocity on a box
   of the grid only, in one pass (the model's φ and r0 on the band box);
+* :func:`adams_bashforth2` — the second-order Adams–Bashforth step that an Euler step becomes
+  with the tendency of the step before (the model's ``transport_scheme="ab2"``, where the
+  velocity changes from step to step with the shape);
 * :func:`cfl_dt` — the advective time-step limit.
 
 Both take ``weights="js"`` (default: the Jiang–Shu weights, the paper's scheme) or
@@ -72,7 +75,14 @@ the Euler stability disc, so smooth modes grow slowly (docs/validation.md, "Tran
 usable when other terms impose time steps far below the advective limit, as the elastic and
 bending forces do in the vesicle model. For transport-dominated runs use "ssp-rk3" (third order, strong-stability
 preserving; stable at ``cfl_dt(cfl=0.5)``). The velocity is frozen over the step in both
-schemes.
+schemes, so in a coupled run, where the velocity is that of the shape at the start of the
+step, either leaves the coupled step first order in time. :func:`adams_bashforth2` makes it
+second order: with ``Tⁿ = −uⁿ⁺¹·∇φⁿ`` (the Euler step's tendency, ``uⁿ⁺¹`` the fluid's answer
+to the forces of φⁿ) and ``ω = dtₙ/dtₙ₋₁``,
+``φⁿ⁺¹ = φⁿ + dtₙ ((1 + ω/2) Tⁿ − (ω/2) Tⁿ⁻¹)`` (variable-step AB2; Hairer, Nørsett & Wanner,
+*Solving ODEs I*, §III.5). Its truncation error is ``(5/12) dt³ φ‴``; on a decaying mode
+φ' = −rφ its rate is off by about ``(5/12)(r dt)²`` against ``r dt/2`` for Euler; it is stable
+for ``0 < r dt < 1`` (Euler: < 2).
 
 Threads
 -------
@@ -93,7 +103,7 @@ from vesiflow._checks import positive_finite
 from vesiflow.grid import Grid
 from vesiflow.numerics import _weno_kernels as _k
 
-__all__ = ["advection_weno5", "advect", "advect_box", "cfl_dt", "SCHEMES", "WENO_WEIGHTS", "EPS_WENO",
+__all__ = ["adams_bashforth2", "advection_weno5", "advect", "advect_box", "cfl_dt", "SCHEMES", "WENO_WEIGHTS", "EPS_WENO",
            "EPS_WENO_Z", "GHOST"]
 
 #: Time schemes accepted by :func:`advect`.
@@ -354,6 +364,29 @@ def advect_box(fields: Sequence[np.ndarray], velocity: np.ndarray, grid: Grid, d
         new[tuple(box)] = out[f]
         result.append(new)
     return result
+
+
+def adams_bashforth2(euler: np.ndarray, old: np.ndarray, dt: float, previous: np.ndarray | None = None,
+                     dt_previous: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(y⁺, Tⁿ)``: the second-order Adams–Bashforth step (variable steps) that an explicit
+    Euler step ``euler = old + dt Tⁿ`` becomes with the tendency ``previous`` = Tⁿ⁻¹ of the step
+    before, of size ``dt_previous``: ``y⁺ = euler + dt (ω/2)(Tⁿ − Tⁿ⁻¹)``, ω = dt/dt_previous,
+    i.e. ``y⁺ = old + dt ((1 + ω/2) Tⁿ − (ω/2) Tⁿ⁻¹)``; and ``Tⁿ = (euler − old)/dt``, the
+    history of the next step. Without ``previous`` (a first step) ``y⁺`` is ``euler``. Arrays of
+    one shape (any), float64; ``dt``, ``dt_previous`` finite and > 0."""
+    dt = positive_finite("dt", dt)
+    euler = np.asarray(euler, dtype=np.float64)
+    old = np.asarray(old, dtype=np.float64)
+    if euler.shape != old.shape:
+        raise ValueError(f"euler and old must have one shape, got {euler.shape} and {old.shape}")
+    tendency = (euler - old) / dt
+    if previous is None:
+        return euler.copy(), tendency
+    previous = np.asarray(previous, dtype=np.float64)
+    if previous.shape != old.shape:
+        raise ValueError(f"previous must have the shape {old.shape} of old, got {previous.shape}")
+    half = 0.5 * dt * dt / positive_finite("dt_previous", dt_previous)
+    return euler + half * (tendency - previous), tendency
 
 
 def cfl_dt(velocity: np.ndarray, grid: Grid, cfl: float = 0.5) -> float:
