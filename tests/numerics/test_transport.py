@@ -19,6 +19,7 @@ from vesiflow.numerics.transport import (
     EPS_WENO_Z,
     SCHEMES,
     WENO_WEIGHTS,
+    adams_bashforth2,
     advect,
     advection_weno5,
     cfl_dt,
@@ -342,6 +343,63 @@ def test_time_order_euler_first_and_ssp_rk3_third():
         errs = [np.max(np.abs(_run(phi0, vel, grid, 0.25, c * h, scheme) - ref)) for c in (0.4, 0.2, 0.1, 0.05)]
         rates = _rates(errs)
         assert np.all(np.abs(rates - order) <= 0.15), (scheme, errs, rates)
+
+
+def _ab2_decay(rate, dts, y0):
+    """y' = -rate·y through the steps ``dts`` with adams_bashforth2 on Euler steps (the
+    first step Euler), elementwise on the array y0."""
+    y, prev, dt_prev = y0, None, None
+    for dt in dts:
+        euler = y - dt * rate * y
+        y, prev = adams_bashforth2(euler, y, dt, prev, dt_prev)
+        dt_prev = dt
+    return y
+
+
+def test_adams_bashforth2_is_second_order_with_variable_steps():
+    """On y' = -r y (r = 1, 3 on two elements) to t = 1 with steps alternating h and 1.5 h,
+    the error against exp(-r t) falls 4x per halving of h (variable-step AB2; the Euler first
+    step's local error is O(h²), within the second-order global error). Measured rates 2.09,
+    2.04, 2.02 for m = 20 … 160 steps; bound ±0.1. Euler on the same steps: 0.99, 1.00, 1.00."""
+    rate = np.array([1.0, 3.0])
+    errs_ab2, errs_euler = [], []
+    for m in (20, 40, 80, 160):
+        h = 1.0 / (1.25 * m)
+        dts = np.array([h if k % 2 == 0 else 1.5 * h for k in range(m)])   # sum = 1
+        assert dts.sum() == pytest.approx(1.0)
+        exact = np.exp(-rate)
+        errs_ab2.append(np.max(np.abs(_ab2_decay(rate, dts, np.ones(2)) - exact)))
+        y = np.ones(2)
+        for dt in dts:
+            y = y - dt * rate * y
+        errs_euler.append(np.max(np.abs(y - exact)))
+    assert np.all(np.abs(_rates(errs_ab2) - 2.0) <= 0.1), errs_ab2
+    assert np.all(np.abs(_rates(errs_euler) - 1.0) <= 0.1), errs_euler
+
+
+def test_adams_bashforth2_formula_and_first_step(rng):
+    y = rng.standard_normal((4, 5))
+    t_now, t_before = rng.standard_normal((4, 5)), rng.standard_normal((4, 5))
+    dt, dt_prev = 0.3, 0.2
+    euler = y + dt * t_now
+    first, tendency = adams_bashforth2(euler, y, dt)
+    np.testing.assert_array_equal(first, euler)            # no history: the Euler step
+    np.testing.assert_allclose(tendency, t_now, rtol=1e-12, atol=1e-14)
+    out, _ = adams_bashforth2(euler, y, dt, t_before, dt_prev)
+    w = dt / dt_prev
+    np.testing.assert_allclose(out, y + dt * ((1 + w / 2) * t_now - (w / 2) * t_before), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"dt": 0.0}, "dt"), ({"dt": np.nan}, "dt"),
+    ({"previous": np.zeros(3), "dt_previous": 0.1}, "previous"),
+    ({"previous": np.zeros((2, 2)), "dt_previous": -1.0}, "dt_previous"),
+    ({"old": np.zeros(3)}, "one shape"),
+])
+def test_adams_bashforth2_bad_input_names_the_argument(kwargs, match):
+    args = {"euler": np.ones((2, 2)), "old": np.zeros((2, 2)), "dt": 0.1, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        adams_bashforth2(args.pop("euler"), args.pop("old"), args.pop("dt"), **args)
 
 
 def test_ssp_rk3_at_cfl_dt_is_stable_over_many_periods():

@@ -244,6 +244,30 @@ def test_resume_with_redistancing_equals_the_uninterrupted_run(tmp_path, spread)
     np.testing.assert_allclose(resumed.phi, reference.phi, rtol=0, atol=1e-6)
 
 
+def test_resume_with_ab2_equals_the_uninterrupted_run(tmp_path):
+    """``transport_scheme: ab2``: the checkpoint keeps the tendencies of the step before
+    (State.extras ``ab2_*``), so the resumed run repeats the uninterrupted one's energies; resumed
+    from a checkpoint stripped of them (its first step then Euler's), it does not."""
+    params = {**PARAMS, "transport_scheme": "ab2"}
+    reference = simulate(PHI0, GRID, params, threads=1)
+    euler = simulate(PHI0, GRID, PARAMS, threads=1)
+    assert np.max(np.abs(reference.energy.values / euler.energy.values - 1)) > 1e-8
+    path = tmp_path / "run.ckpt.npz"
+    with pytest.raises(RuntimeError, match="node lost"):
+        simulate(PHI0, GRID, params, threads=1, checkpoint=path, observers=[Crash(23)])
+    state, diag, snaps = ckpt.load(path)
+    assert state.step == 20 and {"ab2_dt", "ab2_box", "ab2_phi", "ab2_r0"} <= set(state.extras)
+    fp = str(np.load(path)["fingerprint"])
+    stripped = tmp_path / "stripped.ckpt.npz"
+    state.extras = {k: v for k, v in state.extras.items() if not k.startswith("ab2_")}
+    ckpt.save(stripped, state, fp, diag, snaps)
+    resumed = simulate(PHI0, GRID, params, threads=1, checkpoint=path)
+    np.testing.assert_allclose(resumed.energy, reference.energy, rtol=1e-10)
+    np.testing.assert_allclose(resumed.phi, reference.phi, rtol=0, atol=1e-6)
+    other = simulate(PHI0, GRID, params, threads=1, checkpoint=stripped)
+    assert np.max(np.abs(other.energy.values / reference.energy.values - 1)) > 1e-9
+
+
 def test_resume_keeps_the_bias_of_the_constraint_area(tmp_path):
     """With the measured area held (``constraint_area: corrected``) the state carries the bias of
     the held area and its ramp (``extras["area_bias"]``, measured every

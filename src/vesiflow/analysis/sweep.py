@@ -241,7 +241,12 @@ def _with_time_axis(out: xr.Dataset, items: Sequence[xr.Dataset]) -> xr.Dataset:
                      "(1: none; NaN: another scheme; vesiflow.model.stepping.selective_slowdown)", "units": "1"})
     out["time_dt_shape_rate"] = ("case", number("time_dt_shape_rate"), {
         "long_name": "median step times the estimated shape-scale relaxation rate (a first-order step's error "
-                     "on that rate is about half of it)", "units": "1"})
+                     "on that rate is about half of it; see time_transport)", "units": "1"})
+    words = np.array([str(d.attrs.get("time_transport", "unknown: the run file has no time_transport attribute"))
+                      for d in items], dtype=object)
+    out["time_transport"] = ("case", words, {
+        "long_name": "time integrator of the transport of phi and r0 at the run's median step, and its error on "
+                     "the shape's rate (vesiflow.model.stepping.time_scale_attrs)", "units": "1"})
     off = int(np.sum(axes != "physical"))
     comment = ("physical time for every case" if off == 0 else
                f"NOT physical time for {off} of {len(axes)} cases (see time_axis): their steps slow the "

@@ -156,6 +156,12 @@ EDGE_CELLS = 3
 #: exceeds the band box: the band moves by less than a cell per step (CFL), so the next
 #: step's band box, BOX_MARGIN cells around the band, lies inside it.
 TRANSPORT_MARGIN = 2
+
+#: ``transport_scheme="ab2"`` corrects the Euler step only while ``dt · shape_rate`` (the shape
+#: scale's rate, :func:`shape_rate`) is at most this: AB2 is stable on a decaying mode only for
+#: ``dt r < 1`` (Euler: < 2), and at the equilibrium-only steps (dt · rate of 2–10) its
+#: correction raised the energy of a 32³ oblate (docs/validation.md, "Second order in time")
+AB2_MAX_DT_RATE = 0.5
 #: At most this many CFL retries of one adaptive step (each divides dt by ≥ 1/dt_safety).
 MAX_REJECTIONS = 8
 #: steps between two measurements of the bias of the constraint's area (:meth:`Stepper.area_bias`)
@@ -293,12 +299,24 @@ def selective_step(params: Params, area: float) -> float:
     return math.sqrt(params.time_accuracy / (SELECTIVE_SLOWDOWN * radius ** 3))
 
 
+def _transport_words(params: Params, dt_rate: float) -> str:
+    """``time_transport`` of :func:`time_scale_attrs`: the transport's time integrator and
+    what it does to the shape's rate at ``dt · rate`` = ``dt_rate``."""
+    if params.transport_scheme == "ab2" and dt_rate <= AB2_MAX_DT_RATE:
+        return (f"ab2: second-order Adams-Bashforth (rate error of the transport about "
+                f"-(5/12)(dt*rate)^2 = {-(5.0 / 12.0) * dt_rate ** 2:.2g})")
+    first = f"rate error of the transport about +dt*rate/2 = {dt_rate / 2:.2g}"
+    if params.transport_scheme == "ab2":
+        return f"euler: ab2 off at dt*rate {dt_rate:.3g} > {AB2_MAX_DT_RATE:g} ({first})"
+    return f"{params.transport_scheme}: first order ({first})"
+
+
 def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float,
                      thin_cells: float | None = None) -> dict:
     """What the time stepping does to the time scales of a run with membrane ``area`` and
     (median) step ``dt``, as run attributes: the estimated shape-scale rate
     (:func:`shape_rate`), ``dt`` times it (a first-order step makes a decay of rate r faster
-    by about ``dt r / 2``), the stabiliser's slowdown factor at k = 1/R
+    by about ``dt r / 2``; ``time_transport`` says which the transport is), the stabiliser's slowdown factor at k = 1/R
     (:func:`stabiliser_slowdown`), the estimated mobility of the shape mode
     (:func:`shape_mobility`), the selective cut in shape units (:func:`shape_cut`), the
     selective symbol's measured slowdown (:func:`selective_slowdown`), the ``time_accuracy`` the
@@ -329,6 +347,7 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float,
             "time_accuracy": "none" if params.time_accuracy is None else params.time_accuracy,
             "time_bending_force": ("semi-implicit: on the predicted level set (vesiflow.numerics.semi_implicit)"
                                    if params.semi_implicit else "explicit"),
+            "time_transport": _transport_words(params, x),
             "time_axis": axis}
 
 
@@ -980,12 +999,14 @@ class Stepper:
         (the cells without a tendency of the step before, at the edges of a moving box, take the
         Euler step; they are ≥ ``TRANSPORT_MARGIN`` cells from the band) and nowhere on the
         first step, after a redistancing applied at once, or on a state without the history.
+        Nor where ``dt · shape_rate`` exceeds :data:`AB2_MAX_DT_RATE` (the step is then Euler's).
         Returns the new fields (the Euler arrays, corrected in place) and this step's history."""
         box = tbox if tbox is not None else tuple(slice(0, n) for n in self.grid.shape)
         lo = np.array([sl.start for sl in box], dtype=np.int64)
         hi = np.array([sl.stop for sl in box], dtype=np.int64)
         prev = state.extras
-        have = "ab2_dt" in prev and "ab2_phi" in prev and (len(fields) == 1 or "ab2_r0" in prev)
+        have = ("ab2_dt" in prev and "ab2_phi" in prev and (len(fields) == 1 or "ab2_r0" in prev)
+                and self.ab2_active(dt))
         history = {"ab2_dt": float(dt), "ab2_box": np.stack([lo, hi], axis=1)}
         if have:
             pbox = np.asarray(prev["ab2_box"], dtype=np.int64)
@@ -1001,6 +1022,15 @@ class Stepper:
                                                           prev[name][there], prev["ab2_dt"])
                 out[box][here] = corrected
         return euler, history
+
+    def ab2_active(self, dt: float) -> bool:
+        """Whether ``transport_scheme="ab2"`` corrects a step of size ``dt``: ``dt · shape_rate``
+        of the reference area within :data:`AB2_MAX_DT_RATE` (always without a reference area)."""
+        if self.params.transport_scheme != "ab2":
+            return False
+        if self.reference_area is None:
+            return True
+        return dt * shape_rate(self.params, self.reference_area) <= AB2_MAX_DT_RATE
 
     def step(self, state: State, dt: float, adaptive: bool | None = None) -> State:
         """One step of size at most ``dt``; returns the new state (the old arrays are not
