@@ -7,7 +7,8 @@ default sweep's model (config/config.yaml: Re = 0.01, We = 1e-4, Wc = 0.3, κ = 
 to ``--t-end``: once with the explicit scheme (unless ``--no-explicit``) and once per
 ``--variants`` (``symbol:gain[:accuracy[:margin[:redistance[:spread]]]]``, e.g. ``isotropic:100``,
 ``selective:100:0.1``, ``selective:100:none:0.25``, ``selective:1000:0.05::50`` (redistance_every 50
-for that variant, overriding ``--redistance``; a sixth field ``spread``: redistance_spread); symbols ``isotropic``, ``selective`` and ``semi/B/S`` (the
+for that variant, overriding ``--redistance``; a sixth field ``spread``: redistance_spread; a seventh
+the transport_scheme, e.g. ``selective:1000:0.05::25:spread:ab2``); symbols ``isotropic``, ``selective`` and ``semi/B/S`` (the
 semi-implicit bending force): :func:`symbol_params`).
 Printed per variant: steps, median dt and its ratio to the explicit run's, the largest relative
 difference of the total energy and of the reduced bending energy e from the explicit run's at
@@ -119,6 +120,8 @@ def main(argv=None):
                 kw["redistance_every"] = int(parts[4])
             if len(parts) > 5 and parts[5] == "spread":
                 kw["redistance_spread"] = True
+            if len(parts) > 6 and parts[6] != "":
+                kw["transport_scheme"] = parts[6]
             try:
                 ds, wall = run(phi0, grid, a.threads, t_end=a.t_end, **kw)
             except SimulationError as err:
