@@ -36,3 +36,13 @@ def test_r0_transport_needs_the_variational_elastic_force():
     assert Params().elastic_r0_transport is False
     with pytest.raises(ValueError, match="elastic_r0_transport = true needs elastic_form = 'variational'"):
         Params(elastic_r0_transport=True, elastic_form="paper")
+
+
+def test_ab2_needs_a_margin_below_one_half_with_the_selective_symbol():
+    sel = dict(time_stepping="stabilised", stabiliser_symbol="selective", transport_scheme="ab2")
+    assert Params(**sel, stabiliser_margin=0.49).transport_scheme == "ab2"
+    with pytest.raises(ValueError, match=r"transport_scheme = 'ab2' needs stabiliser_margin < 0.5 .* got stabiliser_margin = 0.8"):
+        Params(**sel, stabiliser_margin=0.8)
+    Params(transport_scheme="ab2", stabiliser_margin=0.8)       # the explicit scheme has no cut
+    with pytest.raises(ValueError, match=r"transport_scheme = 'ssp' is not allowed; choose one of \('euler', 'ssp-rk3', 'ab2'\)"):
+        Params(transport_scheme="ssp")

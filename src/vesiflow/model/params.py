@@ -85,6 +85,13 @@ def _range_text(lo, hi, lo_inc, hi_inc) -> str:
     return f"{left}, {right}"
 
 
+#: ``transport_scheme="ab2"`` with the selective stabiliser needs ``stabiliser_margin`` below this:
+#: the modes below the cut are explicit with dt·rate up to 2θ, and AB2 is stable on a decaying
+#: mode only for dt·rate < 1 (at θ = 0.8 the 64³ near-sphere blew up; docs/validation.md,
+#: "Session 17: second order in time")
+AB2_MAX_MARGIN = 0.5
+
+
 @dataclass(frozen=True)
 class Params:
     """Parameters of a run. Defaults are the paper's (§3.2): Re = 0.01, We = 1e-4, Wc = 0.3,
@@ -323,6 +330,11 @@ class Params:
         if self.elastic_r0_transport and self.elastic_form != "variational":
             raise ValueError(f"elastic_r0_transport = true needs elastic_form = 'variational' (the paper's form has "
                              f"no reference stretch field), got elastic_form = {self.elastic_form!r}")
+        if (self.transport_scheme == "ab2" and self.time_stepping == "stabilised"
+                and self.stabiliser_symbol == "selective" and self.stabiliser_margin >= AB2_MAX_MARGIN):
+            raise ValueError(f"transport_scheme = 'ab2' needs stabiliser_margin < {AB2_MAX_MARGIN:g} with the selective "
+                             f"symbol (the explicit modes below its cut reach dt*rate = 2*margin, and AB2 is stable "
+                             f"only below 1), got stabiliser_margin = {self.stabiliser_margin:g}")
         if self.redistance_every and self.elastic_form != "variational":
             raise ValueError(f"redistance_every = {self.redistance_every} needs elastic_form = 'variational' "
                              f"(the stretch is carried over into its reference stretch r0), got elastic_form = "
