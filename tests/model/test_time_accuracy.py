@@ -313,3 +313,28 @@ def test_the_slowdown_limit_keeps_resolved_large_shapes_in_physical_time():
                                                                   stabiliser_symbol="selective"), area=area)
     assert stepping.resolved_for_time(sel, None) and stepping.resolved_for_time(sel, math.nan)
     assert stepping.resolved_for_time(sel, 6.0) and not stepping.resolved_for_time(sel, 5.99)
+
+
+def test_the_fitted_slowdown_grows_on_grids_finer_than_64():
+    """stepping.SELECTIVE_SLOWDOWN_EPS: the 64³ fit scaled by ε_fit/ε on finer grids, kept on
+    coarser ones (where the measured slowdowns fall below it). Measured (bench/relaxation_rate.py,
+    docs/validation.md session 17) for the near-sphere R = 0.2 at the default's step
+    dt = 4.594e-5: 1/t_1/e ratios 0.993 (48³), 0.970 (64³), 0.949 (96³); the model gives
+    0.967, 0.967, 0.952 (bound 0.01 at 64³ and 96³; at 48³ it must not promise more than was
+    measured)."""
+    p = _params(time_accuracy=0.05)
+    dt, radius = 4.594e-5, 0.2
+    model = {n: 1.0 / stepping.selective_slowdown(p, dt, radius, Grid(n).dx) for n in (32, 48, 64, 96, 128)}
+    assert model[32] == model[48] == model[64] == 1.0 / stepping.selective_slowdown(p, dt, radius)
+    assert model[64] == pytest.approx(0.970, abs=0.01)
+    assert model[96] == pytest.approx(0.949, abs=0.01)
+    assert model[48] <= 0.993
+    s64 = stepping.selective_slowdown(p, dt, radius, Grid(64).dx) - 1.0
+    assert stepping.selective_slowdown(p, dt, radius, Grid(128).dx) - 1.0 == pytest.approx(2.0 * s64, rel=1e-12)
+    # the step bound keeps the fitted slowdown at 1 + time_accuracy on every grid
+    area = 4.0 * math.pi * radius ** 2
+    for n in (64, 96, 128):
+        step = stepping.selective_step(p, area, Grid(n).dx)
+        assert stepping.selective_slowdown(p, step, radius, Grid(n).dx) == pytest.approx(1.05, rel=1e-12)
+    assert stepping.selective_step(p, area, Grid(96).dx) < stepping.selective_step(p, area, Grid(64).dx)
+    assert stepping.selective_step(p, area, Grid(48).dx) == stepping.selective_step(p, area, Grid(64).dx)

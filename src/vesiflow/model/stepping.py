@@ -79,7 +79,7 @@ band drives volume modes up to the grid scale, and damping those still slows the
 (``bench/relaxation_rate.py``; docs/validation.md). ``time_accuracy`` bounds the step by
 ``dt · shape_rate ≤ time_accuracy`` (:func:`shape_rate`, the quasi-sphere's l = 2 rate) and the
 selective symbol's measured slowdown of the shape (:func:`selective_slowdown`: at fixed dt a
-larger shape is slowed more) by ``1 + time_accuracy`` (:func:`selective_step`; it binds for R ≳
+larger shape is slowed more, and more on grids finer than 64³) by ``1 + time_accuracy`` (:func:`selective_step`; it binds for R ≳
 0.22 at 64³), except on shapes thinner than :data:`RESOLVED_THICKNESS_EPS` ε, which are unstable at
 such steps; every run records :func:`time_scale_attrs`, whose ``time_axis`` follows that slowdown.
 
@@ -213,10 +213,21 @@ PHYSICAL_DT_RATE = 0.1
 #: the slowdown 1/rate − 1 from 0.03 to 0.6; at 100× and 860× (R = 0.35) the model gives twice
 #: the measured slowdown. At fixed dt the larger shape is slowed more: the k_b cut of the symbol
 #: (:func:`shape_cut`) alone does not decide it (k_b R = 3.74 for both R at their steps of
-#: ``time_accuracy: 0.05``, yet R = 0.35 ran at 0.286 there). The grid dependence
-#: is not measured: the model assumes none at fixed dt (at 32³ the near-sphere of R = 0.2 is
-#: 8 % slow at any gain from 5 to 20, the under-resolved floor of that grid, which this leaves out).
+#: ``time_accuracy: 0.05``, yet R = 0.35 ran at 0.286 there). The rates are those of the
+#: Euler transport, whose own error (+dt·r/2) hides part of the symbol's slowdown. The grid
+#: dependence: :data:`SELECTIVE_SLOWDOWN_EPS`.
 SELECTIVE_SLOWDOWN = 2.0e9
+
+#: The band width ε = ``eps_cells`` Δx at which :data:`SELECTIVE_SLOWDOWN` was fitted (1.5/64).
+#: On a finer grid the same step slows the shape more: the cut k_b does not depend on the grid,
+#: while the force's band narrows and the velocity at the membrane holds more content above
+#: k_b. Measured on the near-sphere R = 0.2 at dt = 2.86e-5 and 4.6e-5 (docs/validation.md,
+#: "Time accuracy", session 17): slowdowns 1/rate − 1 of 0.006, 0.027, 0.046 and 0.007, 0.031,
+#: 0.054 at 48³, 64³, 96³, i.e. ∝ 1/ε from 64³ to 96³; at 48³ (and 32³, where the band content
+#: of the rarely redistanced runs speeds the decay) below the 64³ fit. So
+#: :func:`selective_slowdown` scales the fit by ε_fit/ε where ε < ε_fit and keeps it as fitted
+#: (conservative) elsewhere.
+SELECTIVE_SLOWDOWN_EPS = 1.5 / 64
 
 
 def shape_mobility(params: Params, grid: Grid, dt: float, radius: float) -> float:
@@ -251,16 +262,25 @@ def shape_cut(params: Params, dt: float, radius: float) -> float:
     return (cb / dt) ** (1.0 / 3.0) * radius
 
 
-def selective_slowdown(params: Params, dt: float, radius: float) -> float:
+def _slowdown_grid_factor(params: Params, dx: float | None) -> float:
+    """``max(1, SELECTIVE_SLOWDOWN_EPS / ε)``, ε = ``eps_cells`` · ``dx`` (1 without ``dx``):
+    :data:`SELECTIVE_SLOWDOWN_EPS`."""
+    if dx is None:
+        return 1.0
+    return max(1.0, SELECTIVE_SLOWDOWN_EPS / (params.eps_cells * dx))
+
+
+def selective_slowdown(params: Params, dt: float, radius: float, dx: float | None = None) -> float:
     """The measured slowdown of the shape mode of radius ``radius`` by the selective symbol at
-    the step ``dt``: ``1 + SELECTIVE_SLOWDOWN · dt² · R³`` (:data:`SELECTIVE_SLOWDOWN`); 1 for
-    the explicit scheme, ``nan`` for the isotropic symbol (not measured in this form: see
-    :func:`shape_mobility`)."""
+    the step ``dt`` on a grid of spacing ``dx``: ``1 + SELECTIVE_SLOWDOWN · dt² · R³ · f`` with
+    f = max(1, ε_fit/ε) (:data:`SELECTIVE_SLOWDOWN`, :data:`SELECTIVE_SLOWDOWN_EPS`; f = 1
+    without ``dx``, and at 64³ and coarser); 1 for the explicit scheme, ``nan`` for the
+    isotropic symbol (not measured in this form: see :func:`shape_mobility`)."""
     if params.time_stepping != "stabilised" or dt <= 0:
         return 1.0
     if params.stabiliser_symbol != "selective":
         return math.nan
-    return 1.0 + SELECTIVE_SLOWDOWN * dt * dt * radius ** 3
+    return 1.0 + SELECTIVE_SLOWDOWN * _slowdown_grid_factor(params, dx) * dt * dt * radius ** 3
 
 
 #: a shape counts as resolved for time-accurate steps (:func:`time_step_limits`' ``"slowdown"``
@@ -290,13 +310,15 @@ def _limits_the_slowdown(params: Params) -> bool:
             and params.stabiliser_symbol == "selective")
 
 
-def selective_step(params: Params, area: float) -> float:
+def selective_step(params: Params, area: float, dx: float | None = None) -> float:
     """The step at which the selective symbol's fitted slowdown of the shape of membrane ``area``
-    (:func:`selective_slowdown`, R = √(area/4π)) is ``1 + time_accuracy``:
-    ``√(time_accuracy / (SELECTIVE_SLOWDOWN R³))`` (64³, Wc = 0.3: 84× the explicit bending
-    step for R = 0.35, 53× for R = 0.48; 5.7e-5, above the accuracy step, for R = 0.2)."""
+    (:func:`selective_slowdown`, R = √(area/4π), grid spacing ``dx``) is ``1 + time_accuracy``:
+    ``√(time_accuracy / (SELECTIVE_SLOWDOWN f R³))`` (64³, Wc = 0.3: 84× the explicit bending
+    step for R = 0.35, 53× for R = 0.48; 5.7e-5, above the accuracy step, for R = 0.2; at 96³
+    f = 1.5: 4.7e-5 for R = 0.2)."""
     radius = math.sqrt(area / (4.0 * math.pi))
-    return math.sqrt(params.time_accuracy / (SELECTIVE_SLOWDOWN * radius ** 3))
+    factor = _slowdown_grid_factor(params, dx)
+    return math.sqrt(params.time_accuracy / (SELECTIVE_SLOWDOWN * factor * radius ** 3))
 
 
 def _transport_words(params: Params, dt_rate: float) -> str:
@@ -330,7 +352,7 @@ def time_scale_attrs(params: Params, grid: Grid, area: float, dt: float,
     slow = stabiliser_slowdown(params, dt, 1.0 / radius) if dt > 0 else 1.0
     mob = shape_mobility(params, grid, dt, radius)
     cut = shape_cut(params, dt, radius)
-    sel = selective_slowdown(params, dt, radius)
+    sel = selective_slowdown(params, dt, radius, grid.dx)
     x = dt * rate
     slowdown = sel if not math.isnan(sel) else 1.0 / mob
     if x <= PHYSICAL_DT_RATE and 1.0 / slowdown >= PHYSICAL_MOBILITY:
@@ -373,7 +395,7 @@ def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: f
     if params.time_accuracy is not None and area is not None:
         extra["accuracy"] = params.time_accuracy / (params.dt_safety * shape_rate(params, area))
         if _limits_the_slowdown(params) and resolved_for_time(params, thin_cells):
-            extra["slowdown"] = selective_step(params, area) / params.dt_safety
+            extra["slowdown"] = selective_step(params, area, grid.dx) / params.dt_safety
     h = grid.dx
     bending = C_BENDING * h ** 3 * params.Wc / params.alpha
     cfl = params.cfl * h / max_speed if max_speed > 0 else math.inf
