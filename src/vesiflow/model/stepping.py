@@ -223,7 +223,7 @@ SELECTIVE_SLOWDOWN = 2.0e9
 #: while the force's band narrows and the velocity at the membrane holds more content above
 #: k_b. Measured on the near-sphere R = 0.2 at dt = 2.86e-5 and 4.6e-5 (docs/validation.md,
 #: "Time accuracy", session 17): slowdowns 1/rate − 1 of 0.006, 0.027, 0.046 and 0.007, 0.031,
-#: 0.054 at 48³, 64³, 96³, i.e. ∝ 1/ε from 64³ to 96³; at 48³ (and 32³, where the band content
+#: 0.054 at 48³, 64³, 96³: ×1.7 from 64³ to 96³ where 1/ε grows ×1.5; at 48³ (and 32³, where the band content
 #: of the rarely redistanced runs speeds the decay) below the 64³ fit. So
 #: :func:`selective_slowdown` scales the fit by ε_fit/ε where ε < ε_fit and keeps it as fitted
 #: (conservative) elsewhere.
