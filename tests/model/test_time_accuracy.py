@@ -338,3 +338,21 @@ def test_the_fitted_slowdown_grows_on_grids_finer_than_64():
         assert stepping.selective_slowdown(p, step, radius, Grid(n).dx) == pytest.approx(1.05, rel=1e-12)
     assert stepping.selective_step(p, area, Grid(96).dx) < stepping.selective_step(p, area, Grid(64).dx)
     assert stepping.selective_step(p, area, Grid(48).dx) == stepping.selective_step(p, area, Grid(64).dx)
+
+
+def test_ab2_follows_the_explicit_transient_where_euler_runs_fast_n24():
+    """The issue's near-sphere at 24³ to t = 1.5e-3, both schemes redistanced (the explicit
+    reference every 10 steps, 277 steps; the stabilised runs every 25, spread, 14 steps at 20×
+    the explicit step). Measured 1/t_1/e ratios: Euler 1.079 (its +dt·r/2), ab2 0.987; curve
+    errors max |Q − Q_explicit| / Q(0) 0.025 and 0.0065 (docs/validation.md, session 17; at 32³
+    bench/relaxation_rate.py gives 1.046 and 1.014)."""
+    model = dict(Re=1e-3, We=1e-4, Wc=0.3, area_constraint=0.0)
+    te, qe = _relax(24, Params(redistance_every=10, **model), 1.5e-3)
+    out = {}
+    for scheme in ("euler", "ab2"):
+        t, q = _relax(24, _params(dt_gain=20.0, transport_scheme=scheme, redistance_every=25,
+                                  redistance_spread=True, **model), 1.5e-3)
+        out[scheme] = (_t_over_e(te, qe) / _t_over_e(t, q), float(np.max(np.abs(q - np.interp(t, te, qe))) / qe[0]))
+    assert abs(out["ab2"][0] - 1.0) < 0.03 and out["ab2"][1] < 0.012, out
+    assert out["euler"][0] > 1.05, out                      # forward Euler: the decay runs fast
+    assert out["ab2"][1] < 0.5 * out["euler"][1], out
