@@ -115,9 +115,10 @@ class Params:
     ``transport_scheme``: the time integrator of the WENO5 transport of φ and r0: ``"euler"``
     (the paper's, default), ``"ssp-rk3"`` (three stages with the velocity frozen: the advection
     third order, the coupled step still first order) or ``"ab2"`` (second-order Adams–Bashforth on
-    the transport's tendency, which the fluid's velocity of the step's shape drives: the coupled
-    step second order in the Stokes regime, no extra solve; the tendency of the step before is
-    kept in the state; :func:`vesiflow.numerics.transport.adams_bashforth2`).
+    the transport's tendency, which the fluid's velocity of the step's shape drives: no extra
+    solve; the coupled step second order in a periodic box in the Stokes regime, first order with
+    the walls (the projection's splitting) at 0.45 of Euler's error; the tendency of the step
+    before is kept in the state; :func:`vesiflow.numerics.transport.adams_bashforth2`).
 
     ``weno_weights``: the nonlinear weights of the WENO5 transport of φ and r0, ``"js"``
     (Jiang & Shu 1996, the paper's scheme, default) or ``"z"`` (Borges et al. 2008, closer to the

@@ -1034,15 +1034,15 @@ class Stepper:
             pbox = np.asarray(prev["ab2_box"], dtype=np.int64)
             a, b = np.maximum(lo, pbox[:, 0]), np.minimum(hi, pbox[:, 1])
             have = bool(np.all(a < b))
+        if have:
+            here = tuple(slice(int(x - l), int(y - l)) for x, y, l in zip(a, b, lo))
+            there = tuple(slice(int(x - l), int(y - l)) for x, y, l in zip(a, b, pbox[:, 0]))
         for name, field, out in zip(("ab2_phi", "ab2_r0"), fields, euler):
-            step, tendency = transport.adams_bashforth2(out[box], field[box], dt)
+            tendency = (out[box] - field[box]) / dt           # the Euler step's: the next step's history
             history[name] = tendency
             if have:
-                here = tuple(slice(int(x - l), int(y - l)) for x, y, l in zip(a, b, lo))
-                there = tuple(slice(int(x - l), int(y - l)) for x, y, l in zip(a, b, pbox[:, 0]))
-                corrected, _ = transport.adams_bashforth2(out[box][here], field[box][here], dt,
-                                                          prev[name][there], prev["ab2_dt"])
-                out[box][here] = corrected
+                out[box][here] += transport.adams_bashforth2_correction(tendency[here], prev[name][there],
+                                                                        dt, prev["ab2_dt"])
         return euler, history
 
     def ab2_active(self, dt: float) -> bool:

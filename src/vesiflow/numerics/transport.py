@@ -77,7 +77,8 @@ bending forces do in the vesicle model. For transport-dominated runs use "ssp-rk
 preserving; stable at ``cfl_dt(cfl=0.5)``). The velocity is frozen over the step in both
 schemes, so in a coupled run, where the velocity is that of the shape at the start of the
 step, either leaves the coupled step first order in time. :func:`adams_bashforth2` makes it
-second order: with ``Tⁿ = −uⁿ⁺¹·∇φⁿ`` (the Euler step's tendency, ``uⁿ⁺¹`` the fluid's answer
+second order in a periodic box in the Stokes regime (with walls the projection's splitting keeps
+it first order, with a smaller error; docs/validation.md, "Session 17: second order in time"): with ``Tⁿ = −uⁿ⁺¹·∇φⁿ`` (the Euler step's tendency, ``uⁿ⁺¹`` the fluid's answer
 to the forces of φⁿ) and ``ω = dtₙ/dtₙ₋₁``,
 ``φⁿ⁺¹ = φⁿ + dtₙ ((1 + ω/2) Tⁿ − (ω/2) Tⁿ⁻¹)`` (variable-step AB2; Hairer, Nørsett & Wanner,
 *Solving ODEs I*, §III.5). Its truncation error is ``(5/12) dt³ φ‴``; on a decaying mode
@@ -103,7 +104,7 @@ from vesiflow._checks import positive_finite
 from vesiflow.grid import Grid
 from vesiflow.numerics import _weno_kernels as _k
 
-__all__ = ["adams_bashforth2", "advection_weno5", "advect", "advect_box", "cfl_dt", "SCHEMES", "WENO_WEIGHTS", "EPS_WENO",
+__all__ = ["adams_bashforth2", "adams_bashforth2_correction", "advection_weno5", "advect", "advect_box", "cfl_dt", "SCHEMES", "WENO_WEIGHTS", "EPS_WENO",
            "EPS_WENO_Z", "GHOST"]
 
 #: Time schemes accepted by :func:`advect`.
@@ -385,8 +386,15 @@ def adams_bashforth2(euler: np.ndarray, old: np.ndarray, dt: float, previous: np
     previous = np.asarray(previous, dtype=np.float64)
     if previous.shape != old.shape:
         raise ValueError(f"previous must have the shape {old.shape} of old, got {previous.shape}")
-    half = 0.5 * dt * dt / positive_finite("dt_previous", dt_previous)
-    return euler + half * (tendency - previous), tendency
+    return euler + adams_bashforth2_correction(tendency, previous, dt, dt_previous), tendency
+
+
+def adams_bashforth2_correction(tendency: np.ndarray, previous: np.ndarray, dt: float,
+                                dt_previous: float) -> np.ndarray:
+    """``dt (ω/2)(Tⁿ − Tⁿ⁻¹)``, ω = dt/dt_previous: what :func:`adams_bashforth2` adds to the
+    Euler step (for a caller that has the tendencies at hand, e.g. on part of a box only)."""
+    half = 0.5 * positive_finite("dt", dt) ** 2 / positive_finite("dt_previous", dt_previous)
+    return half * (tendency - previous)
 
 
 def cfl_dt(velocity: np.ndarray, grid: Grid, cfl: float = 0.5) -> float:
