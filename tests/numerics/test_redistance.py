@@ -324,6 +324,38 @@ def test_a_sheet_of_8_cells_or_more_is_redistanced(cells):
     np.testing.assert_array_equal(safe.phi, plain.phi)
 
 
+def _medial_cells_by_arrays(shape, idx, grad, depth, angle_deg, depth_cells):
+    """The array formulation of ``medial_cells`` (before its kernel): normals on the grid, NaN
+    off the computed cells and below the depth, the dot product of face neighbours per axis."""
+    flagged = np.zeros(shape, dtype=bool)
+    normal = np.full((3,) + tuple(shape), np.nan)
+    normal[(slice(None),) + idx] = grad / np.maximum(np.sqrt(np.einsum("im,im->m", grad, grad)), 1e-30)
+    normal[:, depth >= depth_cells - redistance._DEPTH_SLACK] = np.nan
+    for a in range(3):
+        lo, hi = [slice(None)] * 4, [slice(None)] * 4
+        lo[a + 1], hi[a + 1] = slice(None, -1), slice(1, None)
+        with np.errstate(invalid="ignore"):
+            kink = np.einsum("i...,i...->...", normal[tuple(lo)], normal[tuple(hi)]) < np.cos(np.radians(angle_deg))
+        flagged[tuple(lo[1:])] |= kink
+        flagged[tuple(hi[1:])] |= kink
+    return flagged
+
+
+@pytest.mark.parametrize("cells", [3, 5, 7])
+def test_the_kink_kernel_flags_what_the_array_formulation_flags(cells):
+    """``medial_cells`` (a Numba pass over the computed cells) flags exactly the cells of the
+    array formulation it replaced, on thin sheets (kinks in the band) and, at a smaller angle,
+    on a distorted sphere (kinks near its centre only when the angle is small)."""
+    for grid, phi in [_slab(32, cells)[:2], _case(32)[:2]]:
+        d, idx, _, grad, _, _ = redistance._closest(phi, grid, 8.0, redistance._MAX_ITERATIONS)
+        depth = np.abs(d) / grid.dx
+        for angle, deep in [(redistance.MEDIAL_ANGLE_DEG, redistance.MEDIAL_DEPTH_CELLS), (20.0, 9.0)]:
+            fast = redistance.medial_cells(phi.shape, idx, grad, depth, angle, deep)
+            np.testing.assert_array_equal(fast, _medial_cells_by_arrays(phi.shape, idx, grad, depth, angle, deep))
+            if grid.n == 32 and angle == 20.0:
+                assert fast.any()
+
+
 def test_keep_weight_is_smooth_and_local():
     """Across a medial plane (keep 2 cells, ramp 4 cells, then a Gaussian of σ = 1 cell), k is
     0.9989, 0.9921, 0.9438, 0.7847, 0.5, 0.2153, 0.0562, 0.0079, 5e-4, 0 at 0 … 9 cells

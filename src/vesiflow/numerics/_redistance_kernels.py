@@ -52,9 +52,10 @@ def _mirror(k, n):
 
 
 @njit(inline="always", cache=True)
-def _basis(t, w, dw, d2w):
+def _basis(t, w, dw, d2w, second):
     """Quintic B-spline weights at the 6 knots k0 … k0+5 around t (t − k0 in [2, 3)), with their
-    first and second derivatives, into ``w``, ``dw``, ``d2w``; returns k0."""
+    first derivatives, into ``w``, ``dw``, and with ``second`` their second derivatives into
+    ``d2w`` (left as it was otherwise); returns k0."""
     k0 = int(np.floor(t)) - 2
     for m in range(6):
         x = t - (k0 + m)
@@ -65,7 +66,8 @@ def _basis(t, w, dw, d2w):
         p1 = 1.0 - a if a < 1.0 else 0.0
         w[m] = (p3 ** 5 - 6.0 * p2 ** 5 + 15.0 * p1 ** 5) / 120.0
         dw[m] = s * (-5.0 * p3 ** 4 + 30.0 * p2 ** 4 - 75.0 * p1 ** 4) / 120.0
-        d2w[m] = (20.0 * p3 ** 3 - 120.0 * p2 ** 3 + 300.0 * p1 ** 3) / 120.0
+        if second:
+            d2w[m] = (20.0 * p3 ** 3 - 120.0 * p2 ** 3 + 300.0 * p1 ** 3) / 120.0
     return k0
 
 
@@ -121,9 +123,9 @@ def _spline(coef, y0, y1, y2, out, ws, block, second):
     grid (the coefficients extend ``redistance._PAD`` cells past each wall); otherwise they are
     gathered into ``block`` by :func:`_mirror` first."""
     nx, ny, nz = coef.shape
-    i0 = _basis(y0, ws[0], ws[1], ws[2])
-    j0 = _basis(y1, ws[3], ws[4], ws[5])
-    k0 = _basis(y2, ws[6], ws[7], ws[8])
+    i0 = _basis(y0, ws[0], ws[1], ws[2], second)
+    j0 = _basis(y1, ws[3], ws[4], ws[5], second)
+    k0 = _basis(y2, ws[6], ws[7], ws[8], second)
     if 0 <= i0 and i0 + 5 < nx and 0 <= j0 and j0 + 5 < ny and 0 <= k0 and k0 + 5 < nz:
         _contract(coef[i0:i0 + 6, j0:j0 + 6, k0:k0 + 6], ws, out, second)
         return
@@ -220,10 +222,16 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, block, lin):
         for a in range(3):
             y[a] += scale * d[a]
         lam += scale * d[3]
-        _spline(coef, y[0], y[1], y[2], buf, ws, block, True)
+        # After a step below TOL the point has most likely converged: its convergence test needs
+        # only f and ∇f (the same to the bit as with the Hessian), which is all this evaluation
+        # takes then; the Hessian is added only if the test fails and another step follows.
+        small = scale == 1.0 and size < TOL
+        _spline(coef, y[0], y[1], y[2], buf, ws, block, not small)
         g2 = buf[1] * buf[1] + buf[2] * buf[2] + buf[3] * buf[3]
-        if scale == 1.0 and size < TOL and abs(buf[0]) < TOL * np.sqrt(g2):
-            return True
+        if small:
+            if abs(buf[0]) < TOL * np.sqrt(g2):
+                return True
+            _spline(coef, y[0], y[1], y[2], buf, ws, block, True)
     return False
 
 
@@ -285,6 +293,35 @@ def closest_points(coef, cells, start, iterations, fallback_iterations):
                 points[a, p] = y[a]
                 gradient[a, p] = buf[1 + a]
     return points, gradient, residual, fell_back
+
+
+@njit(cache=True)
+def flag_kinks(index, normal, shallow, cos_max, flagged):
+    """The kink test of :func:`vesiflow.numerics.redistance.medial_cells` on a list of cells:
+    ``index`` (the grid's shape) holds each listed cell's position in the list, −1 elsewhere;
+    ``normal`` (3, m) their unit normals, ``shallow`` (m,) whether each takes part. Every pair of
+    face neighbours, both listed and shallow, whose normals' dot product is below ``cos_max`` has
+    both cells set in ``flagged`` (boolean, the grid's shape; in place)."""
+    nx, ny, nz = index.shape
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                p = index[i, j, k]
+                if p < 0 or not shallow[p]:
+                    continue
+                for a in range(3):
+                    ii = i + 1 if a == 0 else i
+                    jj = j + 1 if a == 1 else j
+                    kk = k + 1 if a == 2 else k
+                    if ii >= nx or jj >= ny or kk >= nz:
+                        continue
+                    q = index[ii, jj, kk]
+                    if q < 0 or not shallow[q]:
+                        continue
+                    dot = normal[0, p] * normal[0, q] + normal[1, p] * normal[1, q] + normal[2, p] * normal[2, q]
+                    if dot < cos_max:
+                        flagged[i, j, k] = True
+                        flagged[ii, jj, kk] = True
 
 
 @njit(inline="always", cache=True)

@@ -220,19 +220,11 @@ def medial_cells(shape: tuple, idx: tuple, grad: np.ndarray, depth: np.ndarray,
     flagged = np.zeros(shape, dtype=bool)
     if idx is None:
         return flagged
-    normal = np.full((3,) + tuple(shape), np.nan)
-    normal[(slice(None),) + idx] = grad / np.maximum(np.sqrt(np.einsum("im,im->m", grad, grad)), 1e-30)
-    normal[:, depth >= depth_cells - _DEPTH_SLACK] = np.nan
-    cos_max = np.cos(np.radians(angle_deg))
-    for a in range(3):
-        lo = [slice(None)] * 4
-        hi = [slice(None)] * 4
-        lo[a + 1], hi[a + 1] = slice(None, -1), slice(1, None)
-        dot = np.einsum("i...,i...->...", normal[tuple(lo)], normal[tuple(hi)])
-        kink = np.zeros(dot.shape, dtype=bool)
-        np.less(dot, cos_max, out=kink, where=np.isfinite(dot))
-        flagged[tuple(lo[1:])] |= kink
-        flagged[tuple(hi[1:])] |= kink
+    normal = np.ascontiguousarray(grad / np.maximum(np.sqrt(np.einsum("im,im->m", grad, grad)), 1e-30))
+    shallow = depth[idx] < depth_cells - _DEPTH_SLACK
+    index = np.full(shape, -1, dtype=np.int64)
+    index[idx] = np.arange(normal.shape[1])
+    _redistance_kernels.flag_kinks(index, normal, shallow, float(np.cos(np.radians(angle_deg))), flagged)
     return flagged
 
 
