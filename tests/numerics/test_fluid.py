@@ -334,6 +334,30 @@ def test_projection(boundary, rng):
             assert np.all(pu[a][F._sl(a, 0)] == 0) and np.all(pu[a][F._sl(a, -1)] == 0)
 
 
+@pytest.mark.parametrize("boundary", F.BOUNDARIES)
+def test_weighted_gradient_of_a_constant_weight_is_a_gradient(boundary, rng):
+    """q̄ G p (the balanced-force form of a normal force): for a constant q it is G(q p) to the
+    bit's order, so the projection removes it entirely (round-off, as for ``gq`` above) and a
+    fluid step at rest, with it as the force and its potential q p as the pressure, stays at
+    rest (from a zero pressure the walled splitting would let a decaying flow through for a few
+    steps); for a varying q it is not a
+    gradient, and the projection keeps a part of the size of q's variation."""
+    g = Grid((16, 12, 20), upper=(1.0, 0.75, 1.2))
+    s = solver(g, boundary=boundary)
+    p = rng.standard_normal(g.shape)
+    faces = F.weighted_gradient_to_faces(np.full(g.shape, 2.5), p, g, boundary)
+    assert diff_faces(faces, F.gradient_to_faces(2.5 * p, g, boundary)) < 1e-13 * max_faces(faces)
+    assert max_faces(s.project(faces)) < 1e-10 * max_faces(faces)
+    # at rest with the pressure that balances it, a step keeps the rest (no splitting error)
+    u, _ = s.step(F.zeros_faces(g, boundary), faces, 1e-3, p=2.5 * p)
+    assert max_faces(u) < 1e-10 * max_faces(faces) * 1e-3
+    q = 1.0 + 0.5 * rng.standard_normal(g.shape)
+    varying = F.weighted_gradient_to_faces(q, p, g, boundary)
+    assert max_faces(s.project(varying)) > 1e-2 * max_faces(varying)
+    with pytest.raises(ValueError, match="q must have shape"):
+        F.weighted_gradient_to_faces(np.ones((3, 3, 3)), p, g, boundary)
+
+
 # ============================================================================ time steps
 def _reference_step(s, u, force_faces, p, dt):
     """The scheme of the module docstring written with the NumPy operators."""

@@ -24,6 +24,7 @@ bounded below, not hidden.
 """
 
 import numpy as np
+from scipy import ndimage
 import pytest
 
 from vesiflow.analysis import verify
@@ -614,3 +615,45 @@ def test_stokes_formula_and_laplace_beltrami_symmetry_to_128():
     r64, r128 = verify.check_stokes(64), verify.check_stokes(128)
     assert pair_rate(64, 128, r64["stokes"], r128["stokes"]) > 1.8
     assert pair_rate(64, 128, r64["symmetry"], r128["symmetry"]) > 1.7
+
+
+# =====================================================================================
+# normal extension and the Heaviside of the balanced-force form (Params.force_balance)
+# =====================================================================================
+def test_normal_extension_takes_the_value_on_the_zero_set_at_second_order():
+    """On a sphere (φ the exact distance) a field that varies along and across the membrane,
+    q = g(x/r)(1 + 3(r − R)/R), extended from the zero set: on the band (δ_ε ≠ 0 and its face
+    neighbours) q̃ = g(x/r), the value at the closest point, to the trilinear interpolation's
+    and the centred |∇φ|'s O(Δx²): errors 0.24, 2.3e-2, 4.4e-3 at N = 16, 32, 64 (measured;
+    fitted order 2.9, bound 1.8), against the unextended q's 2.8, 1.4, 0.70 (its own variation
+    across the band); 0 off the band."""
+    errs = []
+    for n in (16, 32, 64):
+        grid, phi, r = sphere(n)
+        x = verify._rel(grid)
+        g = 1.0 + 0.5 * (x[0] * x[1] / r ** 2 + x[2] / r)
+        q = g * (1.0 + 3.0 * phi / R_SPHERE)
+        geo = forces.MembraneGeometry(phi, grid)
+        ext = forces.normal_extension(q, geo)
+        region = ndimage.binary_dilation(geo.delta_field != 0)
+        errs.append(float(np.abs(ext - g)[region].max()))
+        assert np.all(ext[~region] == 0.0)
+        assert np.abs(q - g)[region].max() > 5 * errs[-1]
+    assert observed_rate([16, 32, 64], errs) > 1.8, errs
+    with pytest.raises(ValueError, match="geometry's shape"):
+        forces.normal_extension(np.ones((3, 3, 3)), geo)
+
+
+def test_heaviside_field_is_the_deltas_integral():
+    """H_ε of the renormalised distance: 0 inside and 1 outside the band, and its gradient's
+    magnitude integrates to the sphere's area (co-area: ∫|∇H_ε| = ∫δ_ε|∇d| ≈ 4πR², within
+    1 % at 32³, measured 0.70 %); with the eq-21 delta likewise (0.70 %)."""
+    grid, phi, r = sphere(32)
+    for delta in ("renormalised", "eq21"):
+        geo = forces.MembraneGeometry(phi, grid, delta=delta)
+        h = forces.heaviside_field(geo)
+        band = np.abs(phi) < geo.eps
+        assert np.all(h[(phi <= -geo.eps) & ~band] == 0.0) and np.all(h[(phi >= geo.eps) & ~band] == 1.0)
+        grad = _stencils.gradient(h, grid.spacing)
+        area = float(np.sqrt((grad ** 2).sum(0)).sum() * grid.cell_volume)
+        assert abs(area / (4 * np.pi * R_SPHERE ** 2) - 1) < 1e-2, (delta, area)

@@ -182,6 +182,9 @@ properties:
       constraint_area:
         description: the area the constraint holds; regularised = int delta_eps with the forces' |grad phi| (default), corrected = the measured area vesiflow.numerics.integrals.area (fourth-order |grad phi|, less m2 eps^2 int G; the diagnostics' area) by a bias re-measured every 25 steps
         enum: [regularised, corrected]
+      force_balance:
+        description: how the normal forces reach the fluid - cells (the cell-centred force density averaged onto the faces, default) or faces (the normal stress extended from the zero set along the normals, times the MAC face gradient of H_eps - the balanced-force form; experimental)
+        enum: [cells, faces]
       # speed (issue 19)
       constraint_response_tol:
         description: stabilised stepping with an area constraint - the fluid response to the area gradient is reused while the gradient and dt change by at most this relative amount (0 - solved every step)

@@ -26,6 +26,7 @@ _CHOICES = {
     "net_force": ("removed", "kept"),
     "area_gradient": ("shape", "variational"),
     "constraint_area": ("regularised", "corrected"),
+    "force_balance": ("cells", "faces"),
     "filter_order": _FILTER_ORDERS,
     # timeacc (issue 18)
     "stabiliser_symbol": ("isotropic", "selective"),
@@ -229,6 +230,16 @@ class Params:
     instead of all at once. The kick of a redistancing is in proportion to the correction
     applied in one step, so spreading it removes the kicks.
 
+    ``force_balance`` (default ``"cells"``): how the normal forces reach the fluid. ``"cells"``:
+    the cell-centred force density f n δ_ε, averaged onto the faces by the fluid solver (the
+    paper's scheme). ``"faces"``: the normal stress q = f_c/Wc − (the area constraint's tension)
+    H, extended from the zero set along the normals (:func:`vesiflow.numerics.forces.normal_extension`),
+    is put on the MAC faces as q̄ G H_ε (:func:`vesiflow.numerics.fluid.weighted_gradient_to_faces`,
+    the balanced-force form): a constant q is then exactly a pressure gradient, and the steady
+    circulation that the cell form leaves in a relaxed case (max|u| 0.057 for the 64³ prolate
+    τ = 0.9) decays instead. The elastic force stays cell-centred. Experimental: the total
+    energy then creeps by a few 1e-4 to the new balance (docs/validation.md, "Session 18").
+
     ``stationary_window`` (time, default None: off), ``stationary_velocity``, ``stationary_rate``:
     the run stops as stationary (``stop_reason`` "stationary") at the first diagnostics record
     where the records of the last ``stationary_window`` of time (at least 3, spanning the whole
@@ -286,6 +297,8 @@ class Params:
     redistance_every: int = 0
     redistance_tolerance: float | None = None
     redistance_spread: bool = False
+    # --- the normal forces on the MAC faces (issue 17: the flow left at rest) ---
+    force_balance: str = "cells"
     # --- stationarity stop (sweep helper; runs/simulate.py _stationary): off while the window is None ---
     stationary_window: float | None = None
     stationary_velocity: float = 1e-2
@@ -336,6 +349,9 @@ class Params:
             raise ValueError(f"transport_scheme = 'ab2' needs stabiliser_margin < {AB2_MAX_MARGIN:g} with the selective "
                              f"symbol (the explicit modes below its cut reach dt*rate = 2*margin, and AB2 is stable "
                              f"only below 1), got stabiliser_margin = {self.stabiliser_margin:g}")
+        if self.force_balance == "faces" and (self.semi_implicit or self.bending_form == "variational"):
+            raise ValueError(f"force_balance = 'faces' needs a normal bending density (bending_form 'eq27' or 'eq2', "
+                             f"not {self.bending_form!r}) and semi_implicit = false")
         if self.redistance_every and self.elastic_form != "variational":
             raise ValueError(f"redistance_every = {self.redistance_every} needs elastic_form = 'variational' "
                              f"(the stretch is carried over into its reference stretch r0), got elastic_form = "

@@ -562,6 +562,8 @@ class BandGeometry:
                                         for e, t in zip(exact, self.transport_slices))
         self._area_gradient = None
         self._measured = None
+        self._membrane = None
+        self._stress = None
 
     @property
     def exact_slices(self) -> tuple:
@@ -605,13 +607,64 @@ class BandGeometry:
         return self.measured_area_volume()[0]
 
     def membrane_forces(self) -> tuple[np.ndarray, np.ndarray | float]:
-        """``(F_c/Wc, F_e/We)`` on the box, each ``(3, *box_shape)`` (F_e is 0 when λ = 0)."""
-        p, geo, bg = self.params, self.geometry, self.box_grid
-        bending = forces.bending_force(None, bg, p.alpha, p.c0, form=p.bending_form, geometry=geo) / p.Wc
-        if p.lam <= 0:
-            return bending, 0.0
-        return bending, forces.elastic_force(None, bg, p.lam, form=p.elastic_form, r0=self.r0, geometry=geo,
+        """``(F_c/Wc, F_e/We)`` on the box, each ``(3, *box_shape)`` (F_e is 0 when λ = 0).
+        Computed once per geometry; callers must not write into them."""
+        if self._membrane is None:
+            p, geo, bg = self.params, self.geometry, self.box_grid
+            bending = forces.bending_force(None, bg, p.alpha, p.c0, form=p.bending_form, geometry=geo) / p.Wc
+            elastic = 0.0
+            if p.lam > 0:
+                elastic = forces.elastic_force(None, bg, p.lam, form=p.elastic_form, r0=self.r0, geometry=geo,
                                                advected_r0=p.elastic_r0_transport) / p.We
+            self._membrane = (bending, elastic)
+        return self._membrane
+
+    def normal_stress(self, reference_area: float | None = None, area: float | None = None) -> tuple:
+        """``(q, H̃, H_ε)`` on the box for ``Params.force_balance = "faces"``: the normal stress
+        q = f_c/Wc − κ (S/S0 − 1) H of the bending density and the explicit area constraint, and
+        the curvature H (the constraint's direction), both extended from the zero set along the
+        normals (:func:`vesiflow.numerics.forces.normal_extension`), and the Heaviside H_ε
+        (:func:`vesiflow.numerics.forces.heaviside_field`). Computed once per geometry (a CFL
+        retry of the step reuses it)."""
+        if self._stress is None:
+            p, geo = self.params, self.geometry
+            q = forces.bending_density(None, self.box_grid, p.alpha, p.c0, form=p.bending_form, geometry=geo) / p.Wc
+            if p.area_constraint > 0:
+                if reference_area is None:
+                    raise ValueError("area_constraint needs the reference area S0")
+                s = self.area_estimate() if area is None else area
+                q = q - (p.area_constraint * (s / reference_area - 1.0)) * geo.H
+            self._stress = (forces.normal_extension(q, geo), forces.normal_extension(geo.H, geo),
+                            forces.heaviside_field(geo))
+        return self._stress
+
+    def face_force(self, q: np.ndarray, with_elastic: bool = True) -> tuple:
+        """The fluid's force on the faces for ``force_balance = "faces"`` (three full-grid face
+        arrays): q̄ G H_ε of the box's normal stress ``q`` (:meth:`normal_stress`; 0 off the box,
+        H_ε 0 inside and 1 outside it) plus, with ``with_elastic``, the cell-centred elastic force
+        averaged onto the faces as the fluid solver averages a cell-centred force; less the
+        resultant (``net_force = "removed"``), spread over the faces with the weight of δ_ε
+        averaged onto them."""
+        hs = np.where(self.phi < 0.0, 0.0, 1.0)
+        hs[self._exact] = self.normal_stress()[2][self.inner]
+        qf = np.zeros(self.grid.shape)
+        qf[self._exact] = q[self.inner]
+        out = list(fluid.weighted_gradient_to_faces(qf, hs, self.grid, self.params.boundary))
+        elastic = self.membrane_forces()[1]
+        if with_elastic and not np.isscalar(elastic):
+            ef = np.zeros((3,) + self.grid.shape)
+            ef[(Ellipsis,) + self._exact] = elastic[(Ellipsis,) + self.inner]
+            for a, c in enumerate(fluid.centers_to_faces(ef, self.params.boundary)):
+                out[a] += c
+        if self.params.net_force == "removed":
+            dl = np.zeros((3,) + self.grid.shape)
+            dl[(Ellipsis,) + self._exact] = self.geometry.delta_field[self.inner]
+            weights = fluid.centers_to_faces(dl, self.params.boundary)
+            for a in range(3):
+                total = float(weights[a].sum())
+                if total > 0:
+                    out[a] -= (float(out[a].sum()) / total) * weights[a]
+        return tuple(np.ascontiguousarray(c) for c in out)
 
     def box_force(self, reference_area: float | None = None, area: float | None = None) -> np.ndarray:
         """``F_c/Wc + F_e/We`` (+ the area constraint, less the resultant when
@@ -905,14 +958,19 @@ class Stepper:
         taken on the band box where g lives."""
         kappa = self.params.area_constraint
         tbox = self._transport_box(geo)
+        faces = self.params.force_balance == "faces"
         if self.params.time_stepping != "stabilised" or kappa <= 0:
-            u, p = self.fluid.step(state.u, force, dt, p=state.p)
+            f = geo.face_force(geo.normal_stress()[0]) if faces else force
+            u, p = self.fluid.step(state.u, f, dt, p=state.p)
             return u, p, fluid.faces_to_centers(u, box=tbox)
         g = geo.area_gradient()[(Ellipsis,) + geo.inner]
         cells = (Ellipsis,) + geo.exact_slices
         local = (Ellipsis,) + (geo.exact_in_transport if tbox is not None else geo.exact_slices)
         guess = self._multiplier
-        if guess != 0.0:
+        if faces:
+            q, h_ext, _ = geo.normal_stress()
+            u, p = self.fluid.step(state.u, geo.face_force(q - guess * h_ext), dt, p=state.p)
+        elif guess != 0.0:
             shifted = self._shifted_buffer.put(geo.exact_slices, force[cells] - guess * g)
             u, p = self.fluid.step(state.u, shifted, dt, p=state.p)
         else:
@@ -957,10 +1015,13 @@ class Stepper:
         t0 = _time.perf_counter()
         g_full = np.zeros((3,) + self.grid.shape)
         g_full[cells] = g
+        # the force whose response is w: g itself, or with force_balance = "faces" the constraint's
+        # direction on the faces (H̃ of BandGeometry.normal_stress); g stays the measure of its change
+        solve = geo.face_force(geo.normal_stress()[1], with_elastic=False) if self.params.force_balance == "faces" else g_full
         pressure, convection = self.fluid.pressure, self.fluid.convection
         self.fluid.convection = False       # from rest: N(0) = 0, no need to evaluate it
         try:
-            w, pw = self.fluid.step(self.fluid.zeros_velocity(), g_full, dt, p=np.zeros(self.grid.shape))
+            w, pw = self.fluid.step(self.fluid.zeros_velocity(), solve, dt, p=np.zeros(self.grid.shape))
         finally:
             self.fluid.pressure, self.fluid.convection = pressure, convection
         vw = fluid.faces_to_centers(w, box=tbox)
@@ -1065,7 +1126,10 @@ class Stepper:
         else:
             geo = self.geometry(state)
             bias = self.area_bias(state, geo)
-            box_force = geo.box_force(self.reference_area, area=self._held(geo, bias))
+            held = self._held(geo, bias)
+            box_force = geo.box_force(self.reference_area, area=held)
+            if self.params.force_balance == "faces":
+                geo.normal_stress(self.reference_area, area=held)
         force = self._force_buffer.put(geo.exact_slices, box_force[(Ellipsis,) + geo.inner])
         self.last_geometry, self.last_force = geo, force
         t0 = self._lap("forces", t0)

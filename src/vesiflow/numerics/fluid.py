@@ -127,6 +127,7 @@ __all__ = [
     "centers_to_faces",
     "divergence",
     "gradient_to_faces",
+    "weighted_gradient_to_faces",
     "laplacian",
     "vector_laplacian",
     "convection",
@@ -316,6 +317,25 @@ def gradient_to_faces(p, grid: Grid, boundary: str = "wall") -> tuple:
             g[_sl(a, _INNER)] = ih * np.diff(p, axis=a)
         else:
             g = ih * (p - np.roll(p, 1, axis=a))
+        out.append(g)
+    return tuple(out)
+
+
+def weighted_gradient_to_faces(q, p, grid: Grid, boundary: str = "wall") -> tuple:
+    """``q̄ G p`` on the faces: the MAC gradient of :func:`gradient_to_faces` times the average
+    q̄ = (q[i] + q[i−1])/2 of the cell-centred weight ``q`` over the face's two cells (wall faces
+    0 with walls; wrap-around when periodic). For a constant q it is G(q p), a discrete gradient
+    that the projection takes up entirely (no flow): the balanced-force form of a normal force
+    q ∇H (``Params.force_balance = "faces"``). ``q``, ``p``: shape ``grid.shape``."""
+    q = np.asarray(q, dtype=np.float64)
+    if q.shape != tuple(grid.shape):
+        raise ValueError(f"q must have shape {grid.shape}, got {q.shape}")
+    out = []
+    for a, g in enumerate(gradient_to_faces(p, grid, boundary)):
+        if boundary == "wall":
+            g[_sl(a, _INNER)] *= 0.5 * (q[_sl(a, slice(1, None))] + q[_sl(a, slice(None, -1))])
+        else:
+            g *= 0.5 * (q + np.roll(q, 1, axis=a))
         out.append(g)
     return tuple(out)
 

@@ -111,6 +111,7 @@ from functools import cached_property
 from typing import Callable
 
 import numpy as np
+from scipy import ndimage
 
 from vesiflow.grid import Grid
 from vesiflow.numerics import _force_kernels, _stencils, levelset, regularization
@@ -134,7 +135,9 @@ __all__ = [
     "elastic_energy",
     "elastic_variation",
     "gradient_transpose",
+    "heaviside_field",
     "hessian_transpose",
+    "normal_extension",
 ]
 
 BENDING_FORMS = ("eq27", "eq2")
@@ -803,3 +806,41 @@ def area_gradient(phi: np.ndarray | None, grid: Grid, *, form: str = "shape", de
     if form == "variational":
         return -elastic_force(None, grid, law=_AREA_LAW, form="variational", geometry=geo)
     return (geo.H * geo.delta_field) * geo.n
+
+
+def normal_extension(q: np.ndarray, geometry: MembraneGeometry) -> np.ndarray:
+    """The normal extension of the band field ``q`` from the zero set, shape ``q.shape``:
+    q̃(x) = q(x − d n) with the distance d = φ/|∇φ| and n = ∇φ/|∇φ| at x (the first-order closest
+    point on the zero set), q interpolated trilinearly (:func:`scipy.ndimage.map_coordinates`,
+    order 1, nearest at the edges), on the cells where δ_ε ≠ 0 and their face neighbours; 0
+    elsewhere. Each cell of the band otherwise reads the curvatures of its own level set; q̃ is
+    constant along the normals to O(d² κ) and equals q on the zero set to the interpolation's
+    O(Δx²). (``Params.force_balance = "faces"``.)"""
+    q = np.asarray(q, dtype=np.float64)
+    geo = geometry
+    if q.shape != geo.phi.shape:
+        raise ValueError(f"q must have the geometry's shape {geo.phi.shape}, got {q.shape}")
+    region = ndimage.binary_dilation(geo.delta_field != 0.0)
+    out = np.zeros_like(q)
+    if not region.any():
+        return out
+    idx = np.nonzero(region)
+    h = geo.grid.spacing
+    d = geo.phi[idx] / np.maximum(geo.norm[idx], levelset.GRAD_FLOOR)
+    points = np.stack([idx[a] - d * geo.n[a][idx] / h[a] for a in range(3)])
+    out[idx] = ndimage.map_coordinates(q, points, order=1, mode="nearest")
+    return out
+
+
+def heaviside_field(geometry: MembraneGeometry) -> np.ndarray:
+    """H_ε of the geometry's delta (0 inside, 1 outside, shape ``phi.shape``): ``cutoff_integral``
+    of φ/(|∇φ| ε) (renormalised) or of φ/ε (eq 21), so that its gradient is δ_ε n where φ is a
+    distance function. Its MAC face gradient is the balanced-force form of a normal force
+    (:func:`vesiflow.numerics.fluid.weighted_gradient_to_faces`)."""
+    geo = geometry
+    if geo.delta_form == "eq21":
+        s = geo.phi / geo.eps
+    else:
+        s = geo.phi / (np.maximum(geo.norm, levelset.GRAD_FLOOR) * geo.eps)
+    # as the delta, only near a sign change of φ (no ghost membrane where far level sets crowd)
+    return np.where(geo.near, regularization.cutoff_integral(s), (geo.phi >= 0.0).astype(np.float64))

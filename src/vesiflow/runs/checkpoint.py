@@ -47,7 +47,7 @@ _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0,
                 # 64³ cases' e, τ and drift by <= 3.2e-7 against 0.02, so it resumes those (at
                 # the default 0.1 the key is left out, as it was at 0.02)
                 "constraint_response_tol": 0.1, "redistance_every": 0, "redistance_tolerance": None,
-                "redistance_spread": False,
+                "redistance_spread": False, "force_balance": "cells",
                 # timeacc (issue 18)
                 "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None,
                 "semi_implicit": False, "semi_implicit_bending": 1.0,
