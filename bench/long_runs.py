@@ -21,7 +21,8 @@ global area constraint κ = 1e6, stabilised steps) unless ``--kappa 0``:
 the band has distorted by X since the last redistancing), ``--redistance-spread``
 ``Params.redistance_spread``;
 ``--r0-transport-force`` adds the transport of r0 to the variational elastic force
-(``Params.elastic_r0_transport``; without it, the default, the gradient with r0 held fixed).
+(``Params.elastic_r0_transport``; without it, the default, the gradient with r0 held fixed);
+``--force-balance faces`` the balanced-force normal stresses (``Params.force_balance``).
 ``--no-thin-safeguard`` redistances everywhere, also in sheets thinner than ~8 cells (the
 experiment behind the safeguard of :mod:`vesiflow.numerics.redistance`; it replaces
 ``redistance.redistance`` in this process by its ``keep_thin=False`` form).
@@ -166,6 +167,8 @@ def main(argv=None):
                     help="Params.constraint_area: the area the constraint holds")
     ap.add_argument("--no-thin-safeguard", action="store_true")
     ap.add_argument("--r0-transport-force", action="store_true")
+    ap.add_argument("--force-balance", choices=("cells", "faces"), default="cells",
+                    help="Params.force_balance (faces: the balanced-force normal stresses)")
     ap.add_argument("--family", help="--case sweep: the shape family (shapes.family)")
     ap.add_argument("--tau", type=float, help="--case sweep: the reduced volume")
     ap.add_argument("--r0", type=float, default=0.2, help="--case sweep: the equivalent radius R0")
@@ -190,12 +193,14 @@ def main(argv=None):
                diagnostics_every=a.every or c["every"], redistance_every=a.redistance_every,
                redistance_tolerance=a.redistance_tolerance, redistance_spread=a.redistance_spread,
                constraint_area=a.constraint_area, elastic_r0_transport=a.r0_transport_force,
+               force_balance=a.force_balance,
                checkpoint_every_seconds=300.0, **(SWEEP_RUN if a.case == "sweep" else {}))
     label = (f"{a.case}{' ' + a.family + ' tau=' + str(a.tau) if a.family else ''} N={n} gain={gain:g} kappa={a.kappa:g} t_end={t_end:g} "
              f"redistance_every={a.redistance_every}" +
              (f" redistance_tolerance={a.redistance_tolerance:g}" if a.redistance_tolerance is not None else "") +
              (" spread" if a.redistance_spread else "") + (" no-thin-safeguard" if a.no_thin_safeguard else "") +
              (" r0-transport-force" if a.r0_transport_force else "") +
+             (f" force_balance={a.force_balance}" if a.force_balance != "cells" else "") +
              (f" constraint_area={a.constraint_area}" if a.constraint_area != "regularised" else ""))
     t0 = time.perf_counter()
     try:
