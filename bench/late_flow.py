@@ -75,13 +75,7 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=420)
     ap.add_argument("--every", type=int, default=100)
     ap.add_argument("--extra", default="", help="k=v,... Params fields over the config's")
-    ap.add_argument("--patch", default=None, help=argparse.SUPPRESS)   # scratch: module:function to call first
     a = ap.parse_args(argv)
-    if a.patch:
-        import importlib
-        mod, fn = a.patch.split(":")
-        getattr(importlib.import_module(mod), fn)()
-        print(f"patched by {a.patch}")
     numba.set_num_threads(1)
     cfg, _ = _step.sweep_config()
     for kv in filter(None, a.extra.split(",")):
