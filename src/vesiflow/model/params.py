@@ -237,8 +237,11 @@ class Params:
     is put on the MAC faces as q̄ G H_ε (:func:`vesiflow.numerics.fluid.weighted_gradient_to_faces`,
     the balanced-force form): a constant q is then exactly a pressure gradient, and the steady
     circulation that the cell form leaves in a relaxed case (max|u| 0.057 for the 64³ prolate
-    τ = 0.9) decays instead. The elastic force stays cell-centred. Experimental: the total
-    energy then creeps by a few 1e-4 to the new balance (docs/validation.md, "Session 18").
+    τ = 0.9) decays instead. The elastic force stays cell-centred. Experimental: redistanced
+    every 25 steps the total energy creeps by a few 1e-4 to the new balance (each
+    redistancing moves the zero set, on which alone this balance depends); unredistanced it
+    does not creep, but e drifts with the band's distortion and the paper's ellipsoid nearly
+    blows up (docs/validation.md, "Session 18: the balanced normal stresses").
 
     ``stationary_window`` (time, default None: off), ``stationary_velocity``, ``stationary_rate``:
     the run stops as stationary (``stop_reason`` "stationary") at the first diagnostics record
