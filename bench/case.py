@@ -16,7 +16,7 @@ counted in the run's).
     python bench/case.py --n 64 --family discocyte --tau 0.58 --R0 0.35 --t-end 0.04 --extra dt_gain=84,stationary_window=null
 
 ``--r0-transport-force``: the elastic force with the transport of r0 (``elastic_r0_transport``).
-``--extra k=v,...`` sets Params fields (numbers, ``null``, or words such as
+``--extra k=v,...`` sets Params fields (numbers, ``null``, ``true``/``false``, or words such as
 ``stabiliser_symbol=isotropic``) over the config's; ``--R0`` the shape's equivalent radius. A
 third line gives the stop, the least and final e, the thinnest part, the energy law after the
 transient (:func:`vesiflow.analysis.energy_law.energy_law`) and the run's ``time_axis``.
@@ -43,9 +43,11 @@ cfg = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.y
 params = {**cfg["model"], **cfg["run"], "dt_gain": args.gain, "t_end": args.t_end,
           "checkpoint_every_seconds": 120.0 if args.checkpoint else None}
 def _value(text):
-    """An --extra value: a number, null (None), or a string (e.g. stabiliser_symbol=isotropic)."""
+    """An --extra value: a number, null (None), true/false, or a string (e.g. stabiliser_symbol=isotropic)."""
     if text == "null":
         return None
+    if text in ("true", "false"):
+        return text == "true"
     try:
         return float(text)
     except ValueError:
