@@ -42,20 +42,11 @@ from pathlib import Path
 cfg = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
 params = {**cfg["model"], **cfg["run"], "dt_gain": args.gain, "t_end": args.t_end,
           "checkpoint_every_seconds": 120.0 if args.checkpoint else None}
-def _value(text):
-    """An --extra value: a number, null (None), true/false, or a string (e.g. stabiliser_symbol=isotropic)."""
-    if text == "null":
-        return None
-    if text in ("true", "false"):
-        return text == "true"
-    try:
-        return float(text)
-    except ValueError:
-        return text
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import step as _step  # noqa: E402
 if args.r0_transport_force:
     params["elastic_r0_transport"] = True
-for kv in filter(None, args.extra.split(",")):
-    k, v = kv.split("="); params[k] = _value(v)
+params.update(_step.parse_extra(args.extra))
 grid = Grid(args.n)
 phi = getattr(shapes, args.family)(grid, args.tau, R0=args.R0 or cfg["shape"]["equivalent_radius"])
 acc = {"diag": 0.0, "n": 0}
@@ -72,8 +63,6 @@ stepping.Stepper.__init__ = keep
 # the floor of bench/step.py (FFTW's 8 r2r transforms of one projection step), timed after
 # every FLOOR_EVERY-th step of the run itself, so that it shares the machine's state with the
 # steps; its time is taken out of the run's
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import step as _step  # noqa: E402
 from vesiflow.numerics import fluid  # noqa: E402
 _step.clock = time.process_time
 FLOOR_EVERY = 10

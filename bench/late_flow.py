@@ -37,20 +37,6 @@ from vesiflow.model.stepping import Stepper  # noqa: E402
 from vesiflow.numerics import _stencils, fluid  # noqa: E402
 
 
-def _value(v: str):
-    if v == "null":
-        return None
-    if v in ("true", "false"):
-        return v == "true"
-    try:
-        return int(v)
-    except ValueError:
-        try:
-            return float(v)
-        except ValueError:
-            return v
-
-
 def row(state, grid) -> str:
     v = fluid.faces_to_centers(state.u)
     speed = np.sqrt(np.sum(v * v, axis=0))
@@ -78,10 +64,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     numba.set_num_threads(1)
     cfg, _ = _step.sweep_config()
-    for kv in filter(None, a.extra.split(",")):
-        k, v = kv.split("=")
-        cfg[k] = _value(v)
-    params = Params(**cfg)
+    params = Params(**{**cfg, **_step.parse_extra(a.extra)})
     grid = Grid(a.n)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

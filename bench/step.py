@@ -62,6 +62,27 @@ from vesiflow.runs import diagnostics  # noqa: E402
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
+def parse_extra(text: str) -> dict:
+    """The ``--extra k=v,...`` of the benches that take Params fields over the config's: each
+    value ``null`` (None), ``true``/``false``, an integer, a number, or else the word itself
+    (e.g. ``stabiliser_symbol=isotropic``)."""
+    out = {}
+    for kv in filter(None, text.split(",")):
+        key, value = kv.split("=")
+        if value in ("null", "true", "false"):
+            out[key] = {"null": None, "true": True, "false": False}[value]
+            continue
+        for kind in (int, float):
+            try:
+                out[key] = kind(value)
+                break
+            except ValueError:
+                continue
+        else:
+            out[key] = value
+    return out
+
+
 def sweep_config(path=CONFIG) -> tuple[dict, int]:
     """The solver parameters of the workflow config, its ``model`` and ``run`` sections merged
     as the workflow merges them for a case (``workflow/rules/common.smk``; ``run.dt_gain`` 1000
