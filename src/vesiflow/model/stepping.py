@@ -630,10 +630,7 @@ class BandGeometry:
             p, geo = self.params, self.geometry
             q = forces.bending_density(None, self.box_grid, p.alpha, p.c0, form=p.bending_form, geometry=geo) / p.Wc
             if p.area_constraint > 0:
-                if reference_area is None:
-                    raise ValueError("area_constraint needs the reference area S0")
-                s = self.area_estimate() if area is None else area
-                q = q - (p.area_constraint * (s / reference_area - 1.0)) * geo.H
+                q = q - self._constraint_tension(reference_area, area) * geo.H
             self._stress = (forces.normal_extension(q, geo), forces.normal_extension(geo.H, geo),
                             forces.heaviside_field(geo))
         return self._stress
@@ -675,13 +672,18 @@ class BandGeometry:
         bending, elastic = self.membrane_forces()
         total = bending + elastic
         if p.area_constraint > 0:
-            if reference_area is None:
-                raise ValueError("area_constraint needs the reference area S0")
-            s = self.area_estimate() if area is None else area
-            total -= (p.area_constraint * (s / reference_area - 1.0)) * self.area_gradient()
+            total -= self._constraint_tension(reference_area, area) * self.area_gradient()
         if p.net_force == "removed":
             total = remove_resultant(total, self.geometry.delta_field)
         return total
+
+    def _constraint_tension(self, reference_area: float | None, area: float | None) -> float:
+        """κ (S/S0 − 1), the explicit area constraint's tension (``area``: S, default
+        :meth:`area_estimate`; ``reference_area``: S0, required)."""
+        if reference_area is None:
+            raise ValueError("area_constraint needs the reference area S0")
+        s = self.area_estimate() if area is None else area
+        return self.params.area_constraint * (s / reference_area - 1.0)
 
     def area_gradient(self) -> np.ndarray:
         """The direction of the area-constraint force on the box, ``(3, *box_shape)``:
