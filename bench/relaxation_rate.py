@@ -11,7 +11,8 @@ Heaviside), sampled every step, fitted with ``A e^(−r t) + c`` on ``t ≥ --t-
 Rows: the reference (``--reference explicit``: the explicit scheme, rate r_explicit;
 ``lowpass:TAU``: the explicit scheme with the order-16 grid-scale filter of φ at filter_time
 TAU, i.e. without the under-resolved content that drives the explicit Q(t) after t ≈ 4e-4;
-``redistance:K``: the explicit scheme with φ redistanced every K steps, ``Params.redistance_every``,
+``redistance:K``: the explicit scheme with φ redistanced every K steps, ``Params.redistance_every``
+(``redistance:K:spread``: each correction spread over the K steps, ``Params.redistance_spread``),
 which removes the non-distance content that the band's own shear writes into φ and that drives
 the explicit 64³ Q(t) through zero at a constant rate, bench/relaxation_drift.py;
 cached in ``--cache`` so that a second call does not redo it), then the stabilised scheme at each ``--gains`` for each
@@ -155,8 +156,9 @@ def main(argv=None):
     ap.add_argument("--explicit-safety", type=float, default=0.5,
                     help="dt_safety of the explicit reference (0.5: the production step)")
     ap.add_argument("--reference", default="explicit",
-                    help="explicit (the paper's scheme) or lowpass:TAU (explicit with the order-16 grid-scale "
-                         "filter of phi, filter_time TAU: the explicit run without its under-resolved content)")
+                    help="explicit (the paper's scheme), lowpass:TAU (explicit with the order-16 grid-scale "
+                         "filter of phi, filter_time TAU: the explicit run without its under-resolved content) or "
+                         "redistance:K[:spread] (explicit, redistanced every K steps, at once or spread)")
     ap.add_argument("--redistance", type=int, default=0,
                     help="redistance_every of the stabilised runs (0: never)")
     ap.add_argument("--spread", action="store_true",
@@ -181,8 +183,11 @@ def main(argv=None):
         key += f"-lowpass{tau_f:g}"
         ref_params.update(filter_order=16, filter_time=tau_f)
     elif kind == "redistance":
-        key += f"-redistance{int(value)}"
-        ref_params.update(redistance_every=int(value))
+        every, _, how = value.partition(":")
+        if how not in ("", "spread"):
+            raise SystemExit(f"--reference redistance:K takes :spread or nothing after K, got {a.reference!r}")
+        key += f"-redistance{int(every)}" + ("-spread" if how else "")
+        ref_params.update(redistance_every=int(every), redistance_spread=bool(how))
     elif kind != "explicit":
         raise SystemExit(f"--reference must be explicit, lowpass:TAU or redistance:K, got {a.reference!r}")
     cache = json.loads(Path(a.cache).read_text()) if a.cache and Path(a.cache).exists() else {}
