@@ -18,9 +18,11 @@
 # Time stepping (issue 18): the stabiliser damps only the wavenumbers the explicit step of that dt
 # cannot carry (stabiliser_symbol: selective); time_accuracy: 0.05 keeps dt * (shape-scale rate)
 # <= 0.05 and the selective symbol's fitted slowdown of the shape <= 1.05 (116-161x the explicit
-# step for R0 <= 0.2, 84x for the discocytes); phi is redistanced every 25 steps, each correction
-# spread over the next 25 (without it, or redistanced only when the band's |grad phi| has
-# distorted, the energy creeps and runs miss their stationarity stop). Time is then physical for
+# step for R0 <= 0.2, 84x for the discocytes); phi is redistanced every 10 steps, each correction
+# spread over the next 10 (without it, or redistanced only when the band's |grad phi| has
+# distorted, the energy creeps and runs miss their stationarity stop; every 25, the default until
+# session 19, the dumbbell tau = 0.60 broke the energy law by 1.1e-4 and the near-sphere's fitted
+# rate was 7 % slow at 64^3: docs/validation.md, "Session 19"). Time is then physical for
 # 19 of the 24 cases (run.nc and sweep.nc: time_axis). Not for the discocyte tau = 0.58, thinner
 # (4.4 cells) than 4 eps: at physical-time steps its dimple collapses (the large step's stabiliser
 # holds it); nor for the stomatocytes (family_run below): at physical time (53x) they take 3300
@@ -53,7 +55,7 @@ model:
   area_constraint: 1.0e+6
   time_stepping: stabilised
   stabiliser_symbol: selective
-  redistance_every: 25
+  redistance_every: 10
   redistance_spread: true
 run:
   t_end: 0.05
