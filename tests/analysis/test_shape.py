@@ -95,6 +95,25 @@ def test_shape_distance_of_a_spheroid_to_its_own_profile_after_alignment():
     assert far["rms_cells"] > 5 * d["rms_cells"] and far["max_cells"] > 0.3
 
 
+@pytest.mark.parametrize("family", ["prolate", "oblate"])
+def test_shape_distance_of_a_symmetric_spheroid_is_unflipped_and_unshifted(family):
+    """A spheroid centred in the box is symmetric about its equator to the bit, so its flipped and
+    unflipped fits tie up to round-off: it is reported unflipped and with no shift on every machine
+    (the shift to the search's tolerance, 1e-4 dx). Before the tie rule the 16^3 prolate read
+    flip = True, shift = -1.4e-17 on one machine and flip = False on another (the sweep rule's
+    fixture)."""
+    g = Grid(16)
+    info = shapes.geometry(family, tau=0.9, R0=0.2)
+    a, c = info.params["a"], info.params["c"]
+    phi = _quiet(shapes.ellipsoid, g, a, a, c, center=(0.5, 0.5, 0.5))
+    assert np.array_equal(phi, phi[:, :, ::-1])
+    d = shape.shape_distance(phi, g, *_ellipse(a / info.R0, c / info.R0))
+    assert d["flip"] is False
+    assert d["shift"] == 0.0
+    # the chords of marching cubes only (r_min = a^2/c or c^2/a, 1.6-2.4 cells here)
+    assert d["max_cells"] < 0.1
+
+
 def test_shape_distance_finds_the_shift_and_the_flip_of_a_stomatocyte():
     from vesiflow.model import _revolved
 

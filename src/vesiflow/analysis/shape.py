@@ -106,6 +106,10 @@ def classify(phi: np.ndarray, grid: Grid) -> dict:
     return out
 
 
+#: relative margin by which a flipped alignment must fit better (:func:`shape_distance`)
+_TIE = 1e-9
+
+
 def _local(vertices, center, axis):
     rel = vertices - center
     z = rel @ axis
@@ -118,8 +122,10 @@ def shape_distance(phi: np.ndarray, grid: Grid, rho_ref, z_ref, center=None, axi
     ``(rho_ref, z_ref)`` (units of R0 = 1, pole to pole, z centred), after best alignment.
 
     ``center``/``axis``: the frame (default from :func:`classify`). Returns ``max_cells``,
-    ``rms_cells``, ``shift`` (along the axis, box units), ``flip`` (the axis reversed), ``R0``
-    (of the marching-cubes area) and the frame.
+    ``rms_cells``, ``shift`` (along the axis, box units, to the search's tolerance 1e-4 Δx),
+    ``flip`` (the axis reversed; only where that fits better than the unflipped frame by more
+    than a relative 1e-9, so that an up-down symmetric shape is not flipped), ``R0`` (of the
+    marching-cubes area) and the frame.
     """
     verts, faces = mesh.zero_level_mesh(np.asarray(phi, dtype=np.float64), grid)
     if faces.size == 0:
@@ -144,13 +150,20 @@ def shape_distance(phi: np.ndarray, grid: Grid, rho_ref, z_ref, center=None, axi
         d, _ = tree.query(np.stack([rho, sign * z - shift], 1))
         return d
 
+    xatol = 1e-4 * grid.dx
     best = None
     for sign in (1.0, -1.0):
         res = optimize.minimize_scalar(lambda s: float(np.mean(dist(s, sign) ** 2)), bounds=(-0.6 * R0, 0.6 * R0),
-                                       method="bounded", options={"xatol": 1e-4 * grid.dx})
-        if best is None or res.fun < best[0]:
+                                       method="bounded", options={"xatol": xatol})
+        # The flipped frame replaces the unflipped one only when it fits better beyond round-off
+        # (_TIE): a shape symmetric about its equator, whose two fits tie, keeps the unflipped
+        # frame on every machine instead of the one that round-off happens to favour.
+        if best is None or res.fun < best[0] * (1.0 - _TIE):
             best = (res.fun, float(res.x), sign)
     _, shift, sign = best
+    # the shift is known to the search's tolerance only: reported on that grid (a symmetric
+    # shape's 1e-17 of round-off reads 0)
+    shift = float(xatol * round(shift / xatol))
     d = dist(shift, sign)
     return {"max_cells": float(d.max() / grid.dx), "rms_cells": float(math.sqrt(np.mean(d * d)) / grid.dx),
             "shift": shift, "flip": bool(sign < 0), "R0": R0, "center": center, "axis": axis}
