@@ -189,7 +189,7 @@ def main(argv=None):
         key += f"-redistance{int(every)}" + ("-spread" if how else "")
         ref_params.update(redistance_every=int(every), redistance_spread=bool(how))
     elif kind != "explicit":
-        raise SystemExit(f"--reference must be explicit, lowpass:TAU or redistance:K, got {a.reference!r}")
+        raise SystemExit(f"--reference must be explicit, lowpass:TAU or redistance:K[:spread], got {a.reference!r}")
     cache = json.loads(Path(a.cache).read_text()) if a.cache and Path(a.cache).exists() else {}
     if key in cache:
         ref = cache[key]
