@@ -61,13 +61,29 @@ def test_spline_kernel_equals_scipy_and_its_derivatives():
         np.testing.assert_allclose(out[list(hess_rows[a])], (plus[1:4] - minus[1:4]) / (2 * step), rtol=0, atol=1e-7)
 
 
+@pytest.mark.parametrize("shape", [(17, 20, 23), (2, 5, 3), (40, 33, 36)])
+def test_quintic_prefilter_is_scipys(shape):
+    """:func:`_redistance_kernels.quintic_prefilter` (the redistancing's spline coefficients)
+    against :func:`scipy.ndimage.spline_filter` of order 5 with mirror boundaries, on random
+    data of odd, even and minimal (2-point) axes: round-off (measured ≤ 4.8e-16 of the largest
+    coefficient). Bound 1e-13: each of the six recursions amplifies round-off by at most
+    (1 + |z|)/(1 − |z|) < 2.6, so 2.6⁶ ε ≈ 7e-14."""
+    rng = np.random.default_rng(11)
+    data = rng.standard_normal(shape)
+    ref = ndimage.spline_filter(data, order=5, mode="mirror")
+    got = _redistance_kernels.quintic_prefilter(data)
+    assert got.shape == shape and not np.shares_memory(got, data)
+    assert float(np.abs(got - ref).max()) <= 1e-13 * float(np.abs(ref).max())
+
+
 def test_value_and_gradient_evaluation_is_the_full_ones_to_the_bit():
     """The projections evaluate the spline without its Hessian (``second=False``); their value
     and gradient are those of the full evaluation to the bit, inside the grid (knots not
-    mirrored) and off it (mirrored)."""
+    mirrored) and off it (mirrored). ``both`` is compiled with the kernels' LLVM flags
+    (``_FAST``: fused multiply-adds), as the kernels that inline ``_spline`` are."""
     import numba
 
-    @numba.njit
+    @numba.njit(fastmath=_redistance_kernels._FAST)
     def both(coef, pts):
         out = np.empty((2, 4, pts.shape[1]))
         buf, ws, block = np.empty(10), np.empty((9, 6)), np.empty((6, 6, 6))

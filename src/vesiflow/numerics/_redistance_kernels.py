@@ -35,9 +35,15 @@ RESIDUAL_TOL = 1e-10
 TOL = 1e-6
 #: cells per parallel task of :func:`closest_points` (its scratch arrays are made once per task)
 _CHUNK = 256
+#: LLVM flags of the spline and closest-point kernels: fused multiply-adds only (no reassociation,
+#: no assumptions on NaN or infinity); the closest points move by round-off (< 1e-13 cells)
+#: and the kernel takes ~18 % less time (``bench/redistance.py``)
+_FAST = {"contract"}
+#: poles of the quintic B-spline's prefilter (Unser 1999; scipy's ``ni_splines.c``)
+QUINTIC_POLES = (-0.4305753470999738, -0.04309628820326465)
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, fastmath=_FAST)
 def _mirror(k, n):
     """scipy's ``mirror`` extension (d c b | a b c d | c b a) of index k on an axis of n points."""
     if n == 1:
@@ -51,7 +57,7 @@ def _mirror(k, n):
     return k
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, fastmath=_FAST)
 def _basis(t, w, dw, d2w, second):
     """Quintic B-spline weights at the 6 knots k0 … k0+5 around t (t − k0 in [2, 3)), with their
     first derivatives, into ``w``, ``dw``, and with ``second`` their second derivatives into
@@ -71,7 +77,7 @@ def _basis(t, w, dw, d2w, second):
     return k0
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, fastmath=_FAST)
 def _contract(block, ws, out, second):
     """The tensor contraction of :func:`_spline` on a (6, 6, 6) ``block`` of coefficients (a
     view of ``coef`` or a gathered copy) with the weights ``ws`` (9, 6) of :func:`_basis`."""
@@ -113,7 +119,7 @@ def _contract(block, ws, out, second):
         out[4] = fxx; out[5] = fyy; out[6] = fzz; out[7] = fxy; out[8] = fxz; out[9] = fyz
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, fastmath=_FAST)
 def _spline(coef, y0, y1, y2, out, ws, block, second):
     """Value and gradient of the spline at (y0, y1, y2) (index coordinates), with its Hessian
     when ``second``: ``out`` = [f, fx, fy, fz, fxx, fyy, fzz, fxy, fxz, fyz] (the last six left
@@ -138,7 +144,7 @@ def _spline(coef, y0, y1, y2, out, ws, block, second):
     _contract(block, ws, out, second)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def evaluate(coef, points):
     """The spline's value, gradient and Hessian at ``points`` (3, m): an array (10, m) in the
     order of :func:`_spline` (for the tests)."""
@@ -153,7 +159,7 @@ def evaluate(coef, points):
     return out
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, fastmath=_FAST)
 def _solve4(A, r, x):
     """x = A⁻¹ r for a 4×4 A (Gaussian elimination with partial pivoting, A and r overwritten);
     False when A is singular to working precision."""
@@ -183,7 +189,7 @@ def _solve4(A, r, x):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _newton(coef, x0, x1, x2, y, iterations, buf, ws, block, lin):
     """Newton's method of the module docstring from y (in place); True when converged, and then
     ``buf`` holds the spline's value and gradient at y (:func:`_spline`)."""
@@ -235,7 +241,7 @@ def _newton(coef, x0, x1, x2, y, iterations, buf, ws, block, lin):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _chopp(coef, x0, x1, x2, y, iterations, buf, ws, block):
     """The damped closest-point iteration of Chopp (2001) from y (in place): a projection onto
     f = 0, then half the tangential offset towards x (at most ¼ cell)."""
@@ -260,7 +266,7 @@ def _chopp(coef, x0, x1, x2, y, iterations, buf, ws, block):
         y[2] += step * t2
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=_FAST)
 def closest_points(coef, cells, start, iterations, fallback_iterations):
     """Closest points (3, m) on the spline's zero set of the cells ``cells`` (3, m, integer
     indices), each started from ``start`` (3, m); returns ``(points, gradient, residual,
@@ -293,6 +299,64 @@ def closest_points(coef, cells, start, iterations, fallback_iterations):
                 points[a, p] = y[a]
                 gradient[a, p] = buf[1 + a]
     return points, gradient, residual, fell_back
+
+
+@njit(cache=True)
+def _pole(c, z):
+    """One pole ``z`` of the B-spline prefilter along axis 1 of the 3-D array (or view) ``c``
+    (n0, n, m), in place, with mirror boundaries (d c b | a b c d | c b a): the causal
+    recursion c⁺ᵢ = cᵢ + z c⁺ᵢ₋₁ started from the exact sum over the mirrored period 2n − 2,
+    the anticausal one c⁻ᵢ = z (c⁻ᵢ₊₁ − c⁺ᵢ) from c⁻ₙ₋₁ = z (c⁺ₙ₋₁ + z c⁺ₙ₋₂)/(z² − 1), each
+    step vectorised over axis 2 (the arithmetic of scipy's ``ni_splines.c``, line by line)."""
+    n0, n, m = c.shape
+    zn1 = z ** (n - 1)
+    scale = 1.0 / (1.0 - zn1 * zn1)
+    last = z / (z * z - 1.0)
+    for a in range(n0):
+        p = c[a]
+        zi = z
+        for k in range(m):
+            p[0, k] = p[0, k] + zn1 * p[n - 1, k]
+        for i in range(1, n - 1):
+            for k in range(m):
+                p[0, k] += zi * (p[i, k] + zn1 * p[n - 1 - i, k])
+            zi *= z
+        for k in range(m):
+            p[0, k] *= scale
+        for i in range(1, n):
+            for k in range(m):
+                p[i, k] += z * p[i - 1, k]
+        for k in range(m):
+            p[n - 1, k] = (z * p[n - 2, k] + p[n - 1, k]) * last
+        for i in range(n - 2, -1, -1):
+            for k in range(m):
+                p[i, k] = z * (p[i + 1, k] - p[i, k])
+
+
+@njit(cache=True)
+def quintic_prefilter(x):
+    """The quintic B-spline coefficients of the 3-D array ``x`` (float64, C-contiguous, at least
+    2 points per axis) with mirror boundaries: :func:`scipy.ndimage.spline_filter` of order 5,
+    ``mode="mirror"``, to round-off (``tests/numerics/test_redistance.py``), each axis's
+    recursions vectorised over the contiguous axis or over the planes (~7× faster at 80³ on
+    one thread). Returns a new array."""
+    c = x.copy()
+    gain = 1.0
+    for z in QUINTIC_POLES:
+        gain *= (1.0 - z) * (1.0 - 1.0 / z)
+    n0, n1, n2 = c.shape
+    c *= gain
+    flat = c.reshape((1, n0, n1 * n2))         # axis 0, over the (1, 2) planes
+    for z in QUINTIC_POLES:
+        _pole(flat, z)
+    c *= gain
+    for z in QUINTIC_POLES:                   # axis 1, over axis 2
+        _pole(c, z)
+    c *= gain
+    swapped = c.transpose((0, 2, 1))          # axis 2, over axis 1 (strided)
+    for z in QUINTIC_POLES:
+        _pole(swapped, z)
+    return c
 
 
 @njit(cache=True)

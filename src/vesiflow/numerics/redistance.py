@@ -88,7 +88,6 @@ from vesiflow.numerics import _redistance_kernels, _stencils, mesh, regularizati
 __all__ = ["Redistanced", "band_distortion", "carry_stretch", "keep_weight", "medial_cells", "redistance", "signed_distance",
            "spline_coefficients", "stretch_factor", "zero_set_shift"]
 
-_SPLINE_ORDER = 5
 #: cells by which φ is extended past the walls before the spline fit (:func:`spline_coefficients`)
 _PAD = 8
 _MAX_ITERATIONS = 20
@@ -142,11 +141,22 @@ def _near_cells(phi: np.ndarray, cells: float) -> np.ndarray:
 def spline_coefficients(phi: np.ndarray) -> np.ndarray:
     """The quintic B-spline coefficients of ``phi`` (shape ``phi.shape`` + 2 ``_PAD`` per axis):
     φ extended by ``_PAD`` cells past each wall by its odd reflection about the last cell centre
-    (φ(−i) = 2φ(0) − φ(i): value and slope continue), then :func:`scipy.ndimage.spline_filter`
-    with mirror boundaries at the ends of the extension. Index i of the grid is index i + ``_PAD``
+    (φ(−i) = 2φ(0) − φ(i): value and slope continue), then the quintic prefilter with mirror
+    boundaries at the ends of the extension
+    (:func:`vesiflow.numerics._redistance_kernels.quintic_prefilter`: that of
+    :func:`scipy.ndimage.spline_filter`, to round-off). Index i of the grid is index i + ``_PAD``
     of the coefficients (:func:`vesiflow.numerics._redistance_kernels.evaluate`)."""
-    padded = np.pad(phi, _PAD, mode="reflect", reflect_type="odd")
-    return np.ascontiguousarray(ndimage.spline_filter(padded, order=_SPLINE_ORDER, mode="mirror"))
+    padded = np.pad(np.asarray(phi, dtype=np.float64), _PAD, mode="reflect", reflect_type="odd")
+    return _redistance_kernels.quintic_prefilter(np.ascontiguousarray(padded))
+
+
+def _projected(phi, g, lo, h, cells):
+    """The cells ``cells`` (3, m; integer indices) moved by one projection x − φ ∇φ/|∇φ|² with the
+    centred gradient ``g`` of φ on the box whose first cell is ``lo`` (index coordinates, grid
+    spacing ``h``)."""
+    at = tuple(cells)
+    gn = g[(slice(None),) + tuple(c - o for c, o in zip(cells, lo))] * h
+    return cells - phi[at] * gn / np.maximum(np.einsum("im,im->m", gn, gn), 1e-30)
 
 
 def _closest(phi, grid, band_cells, iterations):
@@ -156,25 +166,27 @@ def _closest(phi, grid, band_cells, iterations):
     ``grad`` (3, m; index units) there."""
     h = grid.dx
     far = np.where(phi < 0, -band_cells * h, band_cells * h)
-    g = _stencils.gradient(phi, grid.spacing)
     change = regularization.sign_change_cells(phi)
     if not change.any():
         return far, None, None, None, 0.0, 0
     reach, nearest = _reach(change, band_cells + 1.0)
+    # ∇φ on _reach's box: every computed cell is a cell or more inside it (or on a wall, where
+    # the whole grid's stencil is one-sided too), so its centred gradient is the whole grid's
+    lo, hi = _reach_box(change, band_cells + 1.0)
+    g = _stencils.gradient(phi[tuple(slice(a, b) for a, b in zip(lo, hi))], grid.spacing)
     idx = np.nonzero(reach <= band_cells + 1.0)
     coef = spline_coefficients(phi)
     cells = np.stack(idx).astype(np.int64)
     reach = reach[idx]
-    gi = g[(slice(None),) + idx] * h                           # ∇φ in index units
-    start = cells - phi[idx] * gi / np.maximum(np.einsum("im,im->m", gi, gi), 1e-30)
+    start = _projected(phi, g, lo, h, cells)
     # Near a critical point of φ (the middle of a sheet) the projection above jumps far along
     # the zero set; start those cells from the nearest cell next to a sign change instead, one
     # projection from it (within about a cell of the zero set).
     near = nearest[(slice(None),) + idx]
-    gn = g[(slice(None),) + tuple(near)] * h
-    start_near = near - phi[tuple(near)] * gn / np.maximum(np.einsum("im,im->m", gn, gn), 1e-30)
     jump = np.sqrt(np.einsum("im,im->m", start - cells, start - cells))
-    start = np.where(jump > reach + 2.0, start_near, start)
+    far_start = jump > reach + 2.0
+    if far_start.any():
+        start[:, far_start] = _projected(phi, g, lo, h, near[:, far_start])
     points, grad, residual, fell_back = _redistance_kernels.closest_points(
         coef, cells + _PAD, np.ascontiguousarray(start + _PAD), int(iterations), _FALLBACK_ITERATIONS)
     points -= _PAD
@@ -183,8 +195,9 @@ def _closest(phi, grid, band_cells, iterations):
     dist = np.sqrt(np.einsum("im,im->m", points - cells, points - cells))
     wrong = dist > reach + 1.5
     if wrong.any():
+        start_near = _projected(phi, g, lo, h, near[:, wrong])
         redo, grad2, res2, fb2 = _redistance_kernels.closest_points(
-            coef, np.ascontiguousarray(cells[:, wrong] + _PAD), np.ascontiguousarray(start_near[:, wrong] + _PAD),
+            coef, np.ascontiguousarray(cells[:, wrong] + _PAD), np.ascontiguousarray(start_near + _PAD),
             int(iterations), _FALLBACK_ITERATIONS)
         points[:, wrong], grad[:, wrong], residual[wrong], fell_back[wrong] = redo - _PAD, grad2, res2, fb2
     dist = np.sqrt(np.einsum("im,im->m", points - cells, points - cells)) * h
@@ -299,6 +312,14 @@ def zero_set_shift(phi: np.ndarray, phi_new: np.ndarray, grid: Grid) -> tuple[fl
     change."""
     phi = np.asarray(phi, dtype=np.float64)
     phi_new = np.asarray(phi_new, dtype=np.float64)
+    change = regularization.sign_change_cells(phi)
+    if not change.any():
+        return 0.0, 0.0
+    # every crossing edge joins two sign-change cells; 2 cells of margin keep the centred |∇φ̃|
+    # at them that of the whole grid (one-sided only where the box's side is a wall, as there)
+    lo, hi = bounding_box(change, 2)
+    box = tuple(slice(a, b) for a, b in zip(lo, hi))
+    phi, phi_new = phi[box], phi_new[box]
     norm, _ = _grad_norm(phi_new, grid)
     shifts = []
     for a in range(3):
@@ -346,13 +367,18 @@ def _touches_the_walls(phi: np.ndarray) -> bool:
     return any(bool((f <= 0).any()) for f in faces)
 
 
+def _reach_box(change: np.ndarray, cells: float) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The box of :func:`_reach`: ``cells`` + 1 cells around the ``change`` cells."""
+    return bounding_box(change, int(np.ceil(cells)) + 1)
+
+
 def _reach(change: np.ndarray, cells: float) -> tuple[np.ndarray, np.ndarray]:
     """``(reach, nearest)`` of :func:`scipy.ndimage.distance_transform_edt` of ``~change``
     (the distance in cells to the nearest ``change`` cell and that cell's indices, shape
     ``(3,) + change.shape``), computed on the box ``cells`` + 1 cells around the ``change`` cells
     only: inside it they are the full grid's (every cell within ``cells`` of a change cell is in
     the box); outside it reach is +inf and nearest −1."""
-    lo, hi = bounding_box(change, int(np.ceil(cells)) + 1)
+    lo, hi = _reach_box(change, cells)
     box = tuple(slice(a, b) for a, b in zip(lo, hi))
     sub_reach, sub_near = ndimage.distance_transform_edt(~change[box], return_indices=True)
     reach = np.full(change.shape, np.inf)
