@@ -1,39 +1,44 @@
-# Default sweep at 64^3: 24 cases from tau = 0.55 to 0.97 on the oblate/discocyte, prolate/dumbbell
-# and stomatocyte families (measured: docs/validation.md, "The phase diagram across the tau range").
-# config/sweep32.yaml is the former 32^3 sweep (12 cases, a few minutes; energies 1-4.5 % low).
-# Resolution at 64^3 (vesiflow.model.shapes checks; thickness = thinnest part, radius = smallest
-# curvature radius, in cells):
-#   oblate spheroids (R0 = 0.2) only from tau = 0.85 (rim radius c^2/a 3.4 cells; 0.80: 2.7, 0.70: 1.75);
-#   discocytes (the oblate branch's own profile, R0 = 0.35) from tau = 0.58 (4.4 cells across the
-#     dimpled centre; tau = 0.55 is 2.7 cells and refused: the oblate branch below 0.58 needs >= 72^3
-#     at this R0, which the box bounds at 0.35 for 64^3);
-#   prolate spheroids (R0 = 0.2) down to 0.75 (pole radius a^2/c 2.4 cells), dumbbells (R0 = 0.18,
-#     the largest that fits tau = 0.55 with 4 cells to the walls) below;
-#   stomatocytes (R0 = 0.48, the largest the box allows at tau = 0.64) from tau = 0.58 (mouth
-#     6.8-10.1 cells wide, neck radius 3.3-4.6 cells). Below 0.58 the mouth is under 7 cells and
-#     the 64^3 model pulls it to 4.7-4.9 cells whatever R0 (0.40, 0.44, 0.48 measured): tau = 0.52
-#     and 0.55 end +1.1..+1.2 % above their branch, +0.75..+1.0 % of it already in the unrelaxed
-#     shape (the delta's smoothing at the saddle-shaped neck); they need a mouth of >= 7 cells,
-#     i.e. >= 76^3 at R0 = 0.48 (not run; docs/validation.md, "The thin stomatocytes").
-# Time stepping (issue 18): the stabiliser damps only the wavenumbers the explicit step of that dt
-# cannot carry (stabiliser_symbol: selective); time_accuracy: 0.05 keeps dt * (shape-scale rate)
-# <= 0.05 and the selective symbol's fitted slowdown of the shape <= 1.05 (116-161x the explicit
-# step for R0 <= 0.2, 84x for the discocytes); phi is redistanced every 10 steps, each correction
-# spread over the next 10 (without it, or redistanced only when the band's |grad phi| has
-# distorted, the energy creeps and runs miss their stationarity stop; every 25, the default until
-# session 19, the dumbbell tau = 0.60 broke the energy law by 1.1e-4 and the near-sphere's fitted
-# rate was 7 % slow at 64^3: docs/validation.md, "Session 19"). Time is then physical for
-# 19 of the 24 cases (run.nc and sweep.nc: time_axis). Not for the discocyte tau = 0.58, thinner
-# (4.4 cells) than 4 eps: at physical-time steps its dimple collapses (the large step's stabiliser
-# holds it); nor for the stomatocytes (family_run below): at physical time (53x) they take 3300
-# steps, 8 min each, and are still not stationary at t = 0.05, so they take equilibrium-sized
-# steps (1000x; time_axis says not physical). docs/validation.md, "Time accuracy", sessions
-# 13-15. config/equilibrium.yaml keeps the former stepping (equilibria only, a fifth of the steps).
-# Each run stops when stationary (window 0.01: max|u| < 0.1, e and tau changing by < 0.1 per unit
-# time, relative for e) or at the cap t = 0.05.
-# The revolved families can start off axisymmetry (shape.perturbation, e.g. discocyte: {amplitude:
-# 0.03, mode: 2, seed: 0}); not the default: the m = 2 mode decays with e-folding times 0.3-0.6,
-# 6-12 times the cap.
+# Default sweep: 24 cases at 64^3 from tau = 0.55 to 0.97 on the oblate/discocyte, prolate/dumbbell
+# and stomatocyte families, the paper's parameters with a global area constraint, stopped when
+# stationary. Every other config is merged over this one: sweep32.yaml (the former 32^3 sweep),
+# equilibrium.yaml (the former stepping), convergence.yaml, paper.yaml.
+# Measured: docs/validation.md#phase-diagram-sweep (the sweep), #time-accuracy-summary (its
+# stepping), #redistancing-summary (its redistancing).
+#
+# sweep: target reduced volumes per family. Each range starts where the family is resolved at 64^3
+#   (vesiflow.model.shapes refuses a shape under 1 cell of curvature radius and warns under 3 cells
+#   of thickness or radius; docs/validation.md#phase-diagram-sweep):
+#   oblate spheroids from 0.85 (rim radius c^2/a 3.4 cells; 0.80: 2.7, 0.70: 1.75);
+#   discocytes from 0.58 (4.4 cells across the dimpled centre; 0.55: 2.7 cells, refused; below
+#     0.58 the oblate branch needs >= 72^3 at the largest R0 the box allows, 0.35);
+#   prolate spheroids down to 0.75 (pole radius a^2/c 2.4 cells), dumbbells below;
+#   stomatocytes from 0.58 (mouth 6.8-10.1 cells, neck radius 3.3-4.6 cells): a narrower mouth is
+#     pulled to 4.7-4.9 cells by the 64^3 model and ends above its branch; tau = 0.52 and 0.55
+#     need >= 76^3 at R0 = 0.48 (docs/validation.md, "The thin stomatocytes").
+# shape: equivalent_radius, R0 of the spheroids. family_radius: R0 of the revolved families, the
+#   largest that fits the box (discocyte 0.35; dumbbell 0.18, 4 cells to the walls at tau = 0.55;
+#   stomatocyte 0.48, at tau = 0.64). shape.perturbation (e.g. discocyte: {amplitude: 0.03, mode: 2,
+#   seed: 0}) starts a revolved family off axisymmetry; not the default: the m = 2 mode decays with
+#   e-folding times 0.3-0.6 against the cap t = 0.05 (docs/validation.md, "Perturbed starts of the
+#   revolved families").
+# model: the paper's Re, We, Wc. area_constraint (kappa): the global area constraint, which keeps
+#   tau where the case put it. time_stepping: stabilised, with stabiliser_symbol: selective: the
+#   stabiliser damps only the wavenumbers that the explicit step of that dt cannot carry.
+#   redistance_every: 10 with redistance_spread: phi becomes the signed distance of its zero set
+#   every 10 steps, each correction spread over the next 10. Without it, or redistanced only when
+#   the band has distorted, the energy creeps and runs miss their stationarity stop; every 25
+#   steps broke the energy law in one case and slowed the near-sphere's rate by 7 % at 64^3
+#   (docs/validation.md#redistancing-summary).
+# run: t_end is the cap; a run stops earlier when stationary over stationary_window (max|u| below
+#   stationary_velocity, e and tau changing by less than stationary_rate per unit time, relative
+#   for e). dt_gain: the largest step, in explicit bending limits. time_accuracy: 0.05 keeps
+#   dt * (shape-scale rate) <= 0.05 and the selective symbol's fitted slowdown of the shape
+#   <= 1.05 (116-161x the explicit step for R0 <= 0.2, 84x for the discocytes), so that time is
+#   physical in 19 of the 24 cases (run.nc and sweep.nc: time_axis). The discocyte tau = 0.58,
+#   thinner than 4 eps, keeps the accuracy step alone (its dimple collapses at physical-time
+#   steps), and the stomatocytes take the gain's step (family_run: at physical time they are
+#   not stationary by the cap); both are labelled not physical
+#   (docs/validation.md#time-accuracy-summary).
 grid:
   n: 64
 sweep:

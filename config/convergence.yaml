@@ -6,10 +6,10 @@
 #   snakemake -j2 --configfile config/convergence.yaml --directory convergence
 #   (restrict to the coarse grids: append results/cases/<id>-n32/summary.nc ... as targets)
 # Every run stops when stationary (window 0.02: max|u| < 0.1 and e, tau changing by < 0.1 per unit
-# time, relative for e) or at the time cap t = 0.1; dt_gain 1000 on every grid. The 96^3 cases were
-# measured at the 64^3 physical step instead (an override file with grid: {n: [96]} and
-# run: {dt_gain: 3375}; 3.5-6 min each on the shared machine; docs/validation.md, "N = 96
-# convergence"): errors -0.04 % (discocyte), -0.36 % (prolate), +0.20 % (stomatocyte).
+# time, relative for e) or at the time cap t = 0.1; dt_gain 1000 on every grid. The equilibrium
+# does not depend on dt, so 96^3 may run at the 64^3 physical step instead (an override file with
+# grid: {n: [96]} and run: {dt_gain: 3375}). Errors, orders and the command for each table:
+# docs/validation.md#phase-diagram-sweep, "Convergence" and "N = 96 convergence".
 grid:
   n: [32, 48, 64, 96]
 sweep:

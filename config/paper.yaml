@@ -3,10 +3,9 @@
 # w = 0.13, r = 0.18 (exact tau = 0.765277, quoted 0.77).
 #   snakemake -j2 --configfile config/paper.yaml --directory paper    (outputs under paper/results/)
 # Stabilised time steps (README, "Time stepping"): to the paper's t = 4.5 in ~15.8k steps per
-# case (explicit membrane forces would need dt ~ 2.9e-7, ~1.6e7 steps), ~17 min per case on
-# 2 cores. Measured (docs/validation.md, "The paper's cases"): both reach t = 4.5, also at twice
-# the step (dt_gain 2000); the stabiliser slows the large-scale transient (docs/validation.md,
-# "Time accuracy of the stabilised scheme").
+# case (explicit membrane forces would need dt ~ 2.9e-7, ~1.6e7 steps). Both cases reach t = 4.5,
+# also at twice the step (dt_gain 2000): docs/validation.md#the-papers-cases (run times, end
+# states); the stabiliser slows the large-scale transient: docs/validation.md#time-accuracy.
 grid:
   n: 64
 sweep:            # empty lists replace the default config's families (it is always read first)

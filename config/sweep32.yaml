@@ -1,14 +1,15 @@
-# The former default sweep, at 32^3 (snakemake -j2 --configfile config/sweep32.yaml): oblate (5 target reduced volumes) and prolate (5) spheroids at the membrane area
-# of a sphere of radius R0 = 0.2, and two discocytes (the oblate branch's own equilibrium profile,
+# The former default sweep, at 32^3 (snakemake -j2 --configfile config/sweep32.yaml): oblate (5
+# target reduced volumes) and prolate (5) spheroids at the membrane area of a sphere of radius
+# R0 = 0.2, and two discocytes (the oblate branch's own equilibrium profile,
 # vesiflow.model.shapes.discocyte) at R0 = 0.3, 32^3 cells on [0,1]^3, the paper's parameters,
 # stabilised time steps (dt = 2.3e-4 at 32^3, 100x the explicit bending limit) to t = 0.05, about
 # ten relaxation times Wc R0^3 / alpha at R0 = 0.2. The oblate spheroids at tau = 0.65 and 0.70 are
 # refused at 32^3 (rim curvature radius c^2/a = 0.70 and 0.88 cells < 1): the discocytes at those tau
 # replace them. Oblate tau = 0.60 and 0.55 are left out (run them at 48^3 or more).
 # The global area constraint keeps tau, the sweep's variable, where the case put it.
-# Its oblates and discocytes do not keep the energy law: after the transient their total energy
-# rises at every record (e by +0.2..+2.4 % by t = 0.05; sweep.nc energy_rise_max 2.5e-4..3.4e-3
-# per record, against 1e-4); the prolates hold (docs/validation.md, "Target 4 on the 32^3 sweep").
+# Its oblates and discocytes do not keep the energy law (their total energy rises at every record
+# after the transient, e by +0.2..+2.4 % by t = 0.05); the prolates hold. Energies, errors and
+# the energy law: docs/validation.md#phase-diagram-sweep and "Target 4 on the 32^3 sweep".
 grid:
   n: 32
 sweep:
