@@ -90,7 +90,7 @@ the stretch carried into r̃0 (and, with ``semi_implicit_stretching`` > 0, predi
 area constraint measures φⁿ (:meth:`Stepper._predicted_force`). It acts on the membrane's own
 wavenumber, not on the fluid's. Experimental: it follows the near-sphere's explicit relaxation
 at gain 100 where the volume symbols do not, but raises the energy of the default sweep's cases
-(docs/validation.md, "The semi-implicit bending force").
+(docs/validation.md#time-accuracy-summary and "The semi-implicit bending force").
 
 Time-step limits (explicit membrane forces)
 -------------------------------------------
@@ -206,25 +206,23 @@ PHYSICAL_MOBILITY = 0.95
 PHYSICAL_DT_RATE = 0.1
 #: The selective symbol's slowdown of the shape, fitted to measurements: the near-sphere of radius R relaxes
 #: at 1/(1 + SELECTIVE_SLOWDOWN · dt² · R³) of the rate of the redistanced explicit scheme
-#: (:func:`selective_slowdown`). Fitted at 64³ with the paper's Wc = 0.3 (``bench/relaxation_rate.py``,
-#: docs/validation.md "Time accuracy", sessions 9 and 14) on the measured rates: R = 0.2 at
-#: dt = 4.6e-5 (161× the explicit step) 0.970 and at 1.43e-4 (500×) 0.750; R = 0.35 at 100×,
-#: 160×, 200×, 300×, 860× 0.966, 0.832, 0.771, 0.629, 0.286. The fit holds within ±12 % of
-#: the slowdown 1/rate − 1 from 0.03 to 0.6; at 100× and 860× (R = 0.35) the model gives twice
-#: the measured slowdown. At fixed dt the larger shape is slowed more: the k_b cut of the symbol
-#: (:func:`shape_cut`) alone does not decide it (k_b R = 3.74 for both R at their steps of
-#: ``time_accuracy: 0.05``, yet R = 0.35 ran at 0.286 there). The rates are those of the
-#: Euler transport, whose own error (+dt·r/2) hides part of the symbol's slowdown. The grid
+#: (:func:`selective_slowdown`). Fitted at 64³ with the paper's Wc = 0.3 to the near-sphere rates
+#: that ``bench/relaxation_rate.py`` measures for R = 0.2 and 0.35 at 160–500× the explicit step
+#: (docs/validation.md#time-accuracy-summary; the fit: "The larger shapes were not in physical
+#: time"): valid within ±12 % of the slowdown 1/rate − 1 from 0.03 to 0.6, conservative outside
+#: (about twice the measured slowdown at 100× and 860× for R = 0.35). At fixed dt the larger
+#: shape is slowed more: the k_b cut of the symbol (:func:`shape_cut`) alone does not decide it
+#: (k_b R is the same for both R at their steps of ``time_accuracy: 0.05``). The rates are those
+#: of the Euler transport, whose own error (+dt·r/2) hides part of the symbol's slowdown. The grid
 #: dependence: :data:`SELECTIVE_SLOWDOWN_EPS`.
 SELECTIVE_SLOWDOWN = 2.0e9
 
 #: The band width ε = ``eps_cells`` Δx at which :data:`SELECTIVE_SLOWDOWN` was fitted (1.5/64).
 #: On a finer grid the same step slows the shape more: the cut k_b does not depend on the grid,
 #: while the force's band narrows and the velocity at the membrane holds more content above
-#: k_b. Measured on the near-sphere R = 0.2 at dt = 2.86e-5 and 4.6e-5 (docs/validation.md,
-#: "Time accuracy", session 17): slowdowns 1/rate − 1 of 0.006, 0.027, 0.046 and 0.007, 0.031,
-#: 0.054 at 48³, 64³, 96³: ×1.7 from 64³ to 96³ where 1/ε grows ×1.5; at 48³ (and 32³, where the band content
-#: of the rarely redistanced runs speeds the decay) below the 64³ fit. So
+#: k_b. On the near-sphere R = 0.2 at two fixed steps the slowdown grows by about as much as
+#: 1/ε from 64³ to 96³ and lies below the 64³ fit at 48³ and 32³ (docs/validation.md, "The
+#: selective symbol's slowdown of the shape grows with N at a fixed step"). So
 #: :func:`selective_slowdown` scales the fit by ε_fit/ε where ε < ε_fit and keeps it as fitted
 #: (conservative) elsewhere.
 SELECTIVE_SLOWDOWN_EPS = 1.5 / 64
@@ -286,10 +284,11 @@ def selective_slowdown(params: Params, dt: float, radius: float, dx: float | Non
 #: a shape counts as resolved for time-accurate steps (:func:`time_step_limits`' ``"slowdown"``
 #: limit) when its thinnest part spans at least this many times ``eps_cells`` cells: the delta
 #: bands of its two sides (2ε each) then do not overlap (``vesiflow.model.shapes.WARN_THIN_CELLS``,
-#: the warning of ``vesiflow init``). Thinner, the 64³ discocyte τ = 0.58 (4.4 cells across its
-#: dimple) is unstable at the steps that keep its time physical: its dimple thins and its energy
-#: rises, to a blow-up at 84× the explicit step with either symbol or without redistancing
-#: (docs/validation.md, "Time accuracy", session 15); the large step's stabiliser damps that mode.
+#: the warning of ``vesiflow init``). Thinner shapes, such as the 64³ discocyte τ = 0.58, are
+#: unstable at the steps that keep their time physical: the dimple thins and the energy rises
+#: to a blow-up, with either symbol and with or without redistancing; the large step's
+#: stabiliser damps that mode (docs/validation.md#time-accuracy-summary and "The discocytes in
+#: physical time").
 RESOLVED_THICKNESS_EPS = 4.0
 
 
@@ -478,9 +477,8 @@ def band_box(phi: np.ndarray, grid: Grid, eps: float, delta_form: str = "renorma
     The band is :func:`band_mask`, found cell for cell by one Numba kernel
     (:func:`vesiflow.model._band_kernels.band_bounds`: the sign changes, their dilation by the
     :func:`~vesiflow.numerics.regularization.interface_reach` cube on the box of the sign changes only,
-    and the test |φ| ≤ ε|∇φ| on the dilated cells), 0.8 ms at 64³ against 2.4 ms for the
-    numpy masks on the sign-change box (and 0.75 ms more for the box geometry's near mask,
-    which it now receives)."""
+    and the test |φ| ≤ ε|∇φ| on the dilated cells), which also hands the box geometry its near
+    mask; its cost against the numpy masks: docs/validation.md#cost."""
     return _band_box_and_near(phi, grid, eps, delta_form, margin)[0]
 
 
@@ -871,8 +869,8 @@ class Stepper:
         measured and the rate set to reach it in as many steps; in between b += rate. Why not
         measured every step: S's fourth-order |∇φ| does not vary along the force's area
         gradient g = H δ n, and at κ = 1e6 that mismatch fed back step by step makes a 16³
-        near-sphere blow up; ramped, the constraint follows the bias smoothly, and the
-        measurement costs ~3 ms / 25 steps at 64³."""
+        near-sphere blow up; ramped, the constraint follows the bias smoothly, at the cost of
+        one measurement per :data:`AREA_BIAS_EVERY` steps (docs/validation.md#constraint-area)."""
         if not self._corrects_area():
             return state.extras
         extras = dict(state.extras)
