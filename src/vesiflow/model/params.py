@@ -89,7 +89,7 @@ def _range_text(lo, hi, lo_inc, hi_inc) -> str:
 #: ``transport_scheme="ab2"`` with the selective stabiliser needs ``stabiliser_margin`` below this:
 #: the modes below the cut are explicit with dt·rate up to 2θ, and AB2 is stable on a decaying
 #: mode only for dt·rate < 1 (at θ = 0.8 the 64³ near-sphere blew up; docs/validation.md,
-#: "Session 17: second order in time")
+#: "Second order in time")
 AB2_MAX_MARGIN = 0.5
 
 
@@ -173,11 +173,10 @@ class Params:
     every step (:meth:`vesiflow.model.stepping.Stepper._constraint_response`). The multiplier
     satisfies the implicit area equation exactly with whichever response is used, so a stale
     response errs only by ``(x − x̃)(w − w̃)``, second order in the change of the multiplier
-    over a step and in this tolerance. Default 0.1 (0.02 until issue 19's session 12): on the
-    default sweep's cases at 64³ it changes e, τ and the area drift by a few 1e-7 (relative;
-    absolute for the drift), three orders below their 64³/128³ difference, and solves the
-    response 6 instead of 15 times in the prolate τ = 0.9 case to t = 0.05
-    (docs/validation.md, issue 19).
+    over a step and in this tolerance. Default 0.1: on the default sweep's cases at 64³ it
+    changes e, τ and the area drift by a few 1e-7 (relative; absolute for the drift), three
+    orders below their 64³/128³ difference, and saves most of the response solves
+    (docs/validation.md#speed-summary).
 
     Time accuracy (issue 18; :mod:`vesiflow.model.stepping`): ``stabiliser_symbol``
     ``"isotropic"`` (default: the term above at every wavenumber, which also slows the shape
@@ -210,8 +209,8 @@ class Params:
     ``advected_r0``), which makes it the exact gradient of the discrete stretching energy under the
     transport of φ and r0. Not the default: the part along the normal grows where r0 varies
     across the band, and the paper's parameters at 32³ then blow up or pinch; in redistanced runs
-    of the paper's shapes it settles the dumbbell sooner (docs/validation.md, "Session 16: the
-    elastic force with the transport of r0").
+    of the paper's shapes it settles the dumbbell sooner (docs/validation.md#redistancing-summary
+    and "The elastic force with the transport of r0").
 
     ``redistance_every``: every this many steps φ is replaced by the signed distance of its zero
     set and r0 is multiplied by |∇φ̃|/|∇φ| near the membrane, so that the stretch |∇φ|/r0 is
@@ -236,12 +235,11 @@ class Params:
     H, extended from the zero set along the normals (:func:`vesiflow.numerics.forces.normal_extension`),
     is put on the MAC faces as q̄ G H_ε (:func:`vesiflow.numerics.fluid.weighted_gradient_to_faces`,
     the balanced-force form): a constant q is then exactly a pressure gradient, and the steady
-    circulation that the cell form leaves in a relaxed case (max|u| 0.057 for the 64³ prolate
-    τ = 0.9) decays instead. The elastic force stays cell-centred. Experimental: redistanced
+    circulation that the cell form leaves in a relaxed case decays instead. The elastic force stays cell-centred. Experimental: redistanced
     every 25 steps the total energy creeps by a few 1e-4 to the new balance (each
     redistancing moves the zero set, on which alone this balance depends); unredistanced it
     does not creep, but e drifts with the band's distortion and the paper's ellipsoid nearly
-    blows up (docs/validation.md, "Session 18: the balanced normal stresses").
+    blows up (docs/validation.md#redistancing-summary and "The balanced normal stresses").
 
     ``stationary_window`` (time, default None: off), ``stationary_velocity``, ``stationary_rate``:
     the run stops as stationary (``stop_reason`` "stationary") at the first diagnostics record
