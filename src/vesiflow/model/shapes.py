@@ -88,11 +88,12 @@ Its smallest principal curvature radius (:attr:`ShapeInfo.min_curvature_radius`,
 :attr:`ShapeInfo.curvature_cells`) must span at least :data:`MIN_CURVATURE_CELLS` = 1 cell for
 the families at a target τ (``ValueError``: choose a finer grid or the discocyte family), and
 :data:`WARN_CURVATURE_CELLS` = 3 cells for every shape (``UserWarning``); an explicit primitive
-below 1 cell is only warned about (the paper's ellipsoid is 0.91 cells at 32³). The thresholds are
-measured (``python bench/curvature_cells.py``): the discrete energy e_h of exact spheroids
-against the exact e is −0.9…−1.3 % at 3.1–3.4 cells (N = 32–64), −2…−3 % at 2.0–2.6 cells, −10 %
-at 1.3–1.4 cells and −13…−19 % below 1.1 cells for the oblate rim (c²/a); the prolate poles
-(a²/c) are milder (−1.1 % at 3.4 cells, −4.7 % at 1.2). Creases (the dumbbell's neck junctions,
+below 1 cell is only warned about (the paper's ellipsoid is 0.91 cells at 32³). The thresholds
+come from the error of the discrete energy e_h of exact spheroids against the exact e, which
+depends on the smallest curvature radius in cells, not on N: about 1 % at 3 cells and more than
+13 % below 1 cell at the oblate rim (c²/a), less at the prolate poles (a²/c)
+(``python bench/curvature_cells.py``; docs/validation.md#phase-diagram-sweep, "How many cells a
+curvature radius needs"). Creases (the dumbbell's neck junctions,
 radius 0) are not checked: the dumbbell's profile is only C⁰ there at every resolution.
 """
 
@@ -159,7 +160,7 @@ MIN_THIN_CELLS = 2.0 * EPS_CELLS
 #: Thinnest part below this many cells: UserWarning (4ε: the two delta bands overlap).
 WARN_THIN_CELLS = 4.0 * EPS_CELLS
 #: Smallest curvature radius below this many cells: ValueError for the families at a target τ
-#: (the discrete energy of a spheroid is 13–19 % low there; module docstring).
+#: (the discrete energy of a spheroid is 13–19 % low there; module docstring, docs/validation.md#phase-diagram-sweep).
 MIN_CURVATURE_CELLS = 1.0
 #: Smallest curvature radius below this many cells: UserWarning (energy error above ~1 %).
 WARN_CURVATURE_CELLS = 3.0

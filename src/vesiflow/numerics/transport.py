@@ -78,7 +78,7 @@ preserving; stable at ``cfl_dt(cfl=0.5)``). The velocity is frozen over the step
 schemes, so in a coupled run, where the velocity is that of the shape at the start of the
 step, either leaves the coupled step first order in time. :func:`adams_bashforth2` makes it
 second order in a periodic box in the Stokes regime (with walls the projection's splitting keeps
-it first order, with a smaller error; docs/validation.md, "Session 17: second order in time"): with ``Tⁿ = −uⁿ⁺¹·∇φⁿ`` (the Euler step's tendency, ``uⁿ⁺¹`` the fluid's answer
+it first order, with a smaller error; docs/validation.md, "Second order in time"): with ``Tⁿ = −uⁿ⁺¹·∇φⁿ`` (the Euler step's tendency, ``uⁿ⁺¹`` the fluid's answer
 to the forces of φⁿ) and ``ω = dtₙ/dtₙ₋₁``,
 ``φⁿ⁺¹ = φⁿ + dtₙ ((1 + ω/2) Tⁿ − (ω/2) Tⁿ⁻¹)`` (variable-step AB2; Hairer, Nørsett & Wanner,
 *Solving ODEs I*, §III.5). Its truncation error is ``(5/12) dt³ φ‴``; on a decaying mode

@@ -42,17 +42,19 @@ FORMAT_VERSION = 1
 _ADDED_LATER = {"bending_form": "eq27", "weno_weights": "js", "filter_order": 0, "filter_time": 2.0e-3,
                 "area_gradient": "shape", "constraint_area": "regularised",
                 # the solver before had a fresh response every step (0), then reused it at 0.02
-                # (until issue 19's session 12); the default reuse changes a run by ~1e-4 of
+                # (the default before 0.1, issue 19); the default reuse changes a run by ~1e-4 of
                 # max|u| in its first steps from rest (tests/model/test_step_speedups.py) and the
-                # 64³ cases' e, τ and drift by <= 3.2e-7 against 0.02, so it resumes those (at
-                # the default 0.1 the key is left out, as it was at 0.02)
+                # 64³ cases' e, τ and drift by a few 1e-7 against 0.02
+                # (docs/validation.md#speed-summary), so it resumes those (at the default 0.1 the
+                # key is left out, as it was at 0.02)
                 "constraint_response_tol": 0.1, "redistance_every": 0, "redistance_tolerance": None,
                 "redistance_spread": False, "force_balance": "cells",
                 # timeacc (issue 18)
                 "stabiliser_symbol": "isotropic", "stabiliser_margin": 0.25, "time_accuracy": None,
                 "semi_implicit": False, "semi_implicit_bending": 1.0,
                 "semi_implicit_stretching": 0.0,
-                # the elastic force's r0 term (issue 17, session 16): off, the force of before
+                # the elastic force's r0 term (issue 17; docs/validation.md#redistancing-summary):
+                # off, the force of before
                 "elastic_r0_transport": False}
 #: parameters that play no part unless another one is set (name → (that parameter, its off
 #: value)): left out of the fingerprint while it is off

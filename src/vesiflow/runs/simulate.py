@@ -449,8 +449,8 @@ def _last_steps(dt: float, remaining: float) -> float:
     the last two steps share the remaining time equally, so that no step is shorter than half of
     the stable one. A sliver matters in the stabilised scheme, whose velocity depends on the step
     (the stabiliser damps by ``1 + dt·σ(k)``; the selective symbol's cut moves with dt): a last
-    step of 1e-3 dt reports the nearly undamped explicit response of the final shape (max |u|
-    0.51 against 0.19 one step before, 64³ dumbbell τ = 0.55, docs/validation.md, "Session 13")."""
+    step of 1e-3 dt reports the nearly undamped explicit response of the final shape, with a
+    max |u| well above that of the step before (docs/validation.md, "The last step")."""
     if remaining <= dt:
         return remaining
     if remaining < 2.0 * dt:
