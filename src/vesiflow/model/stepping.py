@@ -314,7 +314,7 @@ def selective_step(params: Params, area: float, dx: float | None = None) -> floa
     (:func:`selective_slowdown`, R = √(area/4π), grid spacing ``dx``) is ``1 + time_accuracy``:
     ``√(time_accuracy / (SELECTIVE_SLOWDOWN f R³))`` (64³, Wc = 0.3: 84× the explicit bending
     step for R = 0.35, 53× for R = 0.48; 5.7e-5, above the accuracy step, for R = 0.2; at 96³
-    f = 1.5: 4.7e-5 for R = 0.2)."""
+    f = 1.5: 4.6e-5 for R = 0.2)."""
     radius = math.sqrt(area / (4.0 * math.pi))
     factor = _slowdown_grid_factor(params, dx)
     return math.sqrt(params.time_accuracy / (SELECTIVE_SLOWDOWN * factor * radius ** 3))
@@ -387,8 +387,8 @@ def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: f
     ``1 + time_accuracy`` — unless the shape is too thin (``thin_cells``, its thinnest part in
     cells, below :func:`resolved_for_time`'s bound), which keeps the accuracy step alone and is
     not in physical time (:func:`time_scale_attrs` says why). For the default sweep at 64³ the
-    slowdown limit binds for R ≥ 0.22: 84× the explicit step for the discocytes (R0 = 0.35), 53×
-    for the stomatocytes (R0 = 0.48), instead of 858–1000×.
+    slowdown limit binds for R ≥ 0.22 (discocytes, stomatocytes), at a fraction of the gain's
+    step (:func:`selective_step`; docs/validation.md#time-accuracy-summary).
     """
     extra = {}
     if params.time_accuracy is not None and area is not None:

@@ -12,9 +12,9 @@ How. :func:`vesiflow.numerics.redistance.signed_distance` (the quintic spline of
 by Newton's method in Numba; the redistancing of a run uses the same function): each cell within
 ``band_cells`` cells of the interface gets sign(φ) × its distance to the spline's zero set;
 farther cells get ∓``band_cells`` Δx. Accuracy (tests/numerics/test_closest_point.py): on a sphere
-described by a φ whose |∇φ| varies by ±40 % the band error is 2.3e-3, 7.6e-5 and 5.3e-7 at 16³,
-32³ and 64³ (order ≈ 5–7), and the bending energy on the result equals the exact distance's to
-1e-5. Where the zero set is thinner than about two cells (the paper's ellipsoid's rim at 32³)
+described by a φ whose |∇φ| varies by ±40 % the band error converges at order ≈ 5–7 and the
+bending energy on the result equals the exact distance's to about 1e-5
+(docs/validation.md#closest-point-distance-of-the-zero-set). Where the zero set is thinner than about two cells (the paper's ellipsoid's rim at 32³)
 the spline cannot represent it and the iteration does not converge there (``residual`` reports
 max |f(y)|/|∇f| in cells).
 """
