@@ -13,8 +13,8 @@ whose successor has a smaller ``max_velocity``. From there the run is a decaying
 and a velocity that grows again later (a growing mode) is inside the checked records, not
 excused as transient. ``fraction=f`` instead ends it at the first record where
 ``max_velocity`` has fallen to f times its largest value so far (f = 1/2 is the earlier
-half-peak rule; docs/validation.md, "The check: vesiflow.analysis.energy_law"); a run that never falls that far, or whose velocity never
-peaks, has no checked records: ``checked`` = 0 and ``max_rise`` NaN, which
+half-peak rule; docs/validation.md, "The check: vesiflow.analysis.energy_law"); a run that
+never falls that far, or whose velocity never peaks, has no checked records: ``checked`` = 0 and ``max_rise`` NaN, which
 :meth:`EnergyLaw.holds` reports as not holding.
 
 The rise of record i (i > the transient's end) is (E_i − E_{i−1}) / |E_{i−1}|; ``max_rise`` is

@@ -235,9 +235,9 @@ class Params:
     H, extended from the zero set along the normals (:func:`vesiflow.numerics.forces.normal_extension`),
     is put on the MAC faces as q̄ G H_ε (:func:`vesiflow.numerics.fluid.weighted_gradient_to_faces`,
     the balanced-force form): a constant q is then exactly a pressure gradient, and the steady
-    circulation that the cell form leaves in a relaxed case decays instead. The elastic force stays cell-centred. Experimental: redistanced
-    every 25 steps the total energy creeps by a few 1e-4 to the new balance (each
-    redistancing moves the zero set, on which alone this balance depends); unredistanced it
+    circulation that the cell form leaves in a relaxed case decays instead. The elastic force
+    stays cell-centred. Experimental: redistanced every 25 steps the total energy creeps by a
+    few 1e-4 to the new balance (each redistancing moves the zero set, on which alone this balance depends); unredistanced it
     does not creep, but e drifts with the band's distortion and the paper's ellipsoid nearly
     blows up (docs/validation.md#redistancing-summary and "The balanced normal stresses").
 

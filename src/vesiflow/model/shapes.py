@@ -93,8 +93,8 @@ come from the error of the discrete energy e_h of exact spheroids against the ex
 depends on the smallest curvature radius in cells, not on N: about 1 % at 3 cells and more than
 13 % below 1 cell at the oblate rim (c²/a), less at the prolate poles (a²/c)
 (``python bench/curvature_cells.py``; docs/validation.md#phase-diagram-sweep, "How many cells a
-curvature radius needs"). Creases (the dumbbell's neck junctions,
-radius 0) are not checked: the dumbbell's profile is only C⁰ there at every resolution.
+curvature radius needs"). Creases (the dumbbell's neck junctions, radius 0) are not checked:
+the dumbbell's profile is only C⁰ there at every resolution.
 """
 
 from __future__ import annotations

@@ -387,7 +387,7 @@ def time_step_limits(grid: Grid, params: Params, max_speed: float = 0.0, area: f
     ``1 + time_accuracy`` — unless the shape is too thin (``thin_cells``, its thinnest part in
     cells, below :func:`resolved_for_time`'s bound), which keeps the accuracy step alone and is
     not in physical time (:func:`time_scale_attrs` says why). For the default sweep at 64³ the
-    slowdown limit binds for R ≥ 0.22 (discocytes, stomatocytes), at a fraction of the gain's
+    slowdown limit binds for R ≥ 0.22 (R0 = 0.35 and 0.48), at a fraction of the gain's
     step (:func:`selective_step`; docs/validation.md#time-accuracy-summary).
     """
     extra = {}

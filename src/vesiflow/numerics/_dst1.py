@@ -36,8 +36,8 @@ C-contiguous real ``r`` and complex ``c`` of the ``r2c`` (:func:`work_shapes`) i
   and the multiplier of :func:`post_scale_pre` applied as each face is written. A plane view of
   such a buffer would
   put a strided axis innermost (FFTW's 3-D plan was faster than that; docs/validation.md,
-  "The velocity's DST-I by a real DFT of n points"); the 3-D indexing ``[o, j, 0]`` of a plane view with ``I = 1`` is twice as slow as
-  these 2-D kernels.
+  "The velocity's DST-I by a real DFT of n points"); the 3-D indexing ``[o, j, 0]`` of a plane
+  view with ``I = 1`` is twice as slow as these 2-D kernels.
 
 The formulas are written once, as inlined scalar helpers (:func:`_pre_value`, :func:`_first`,
 :func:`_even`, :func:`_odd`) that both loop orders call, and both give the same numbers to the

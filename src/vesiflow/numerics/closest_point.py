@@ -14,8 +14,8 @@ by Newton's method in Numba; the redistancing of a run uses the same function): 
 farther cells get ∓``band_cells`` Δx. Accuracy (tests/numerics/test_closest_point.py): on a sphere
 described by a φ whose |∇φ| varies by ±40 % the band error converges at order ≈ 5–7 and the
 bending energy on the result equals the exact distance's to about 1e-5
-(docs/validation.md#closest-point-distance-of-the-zero-set). Where the zero set is thinner than about two cells (the paper's ellipsoid's rim at 32³)
-the spline cannot represent it and the iteration does not converge there (``residual`` reports
+(docs/validation.md#closest-point-distance-of-the-zero-set). Where the zero set is thinner
+than about two cells (the paper's ellipsoid's rim at 32³) the spline cannot represent it and the iteration does not converge there (``residual`` reports
 max |f(y)|/|∇f| in cells).
 """
 
