@@ -6,8 +6,8 @@
 # stepping), #redistancing-summary (its redistancing).
 #
 # sweep: target reduced volumes per family. Each range starts where the family is resolved at 64^3
-#   (vesiflow.model.shapes refuses a shape under 1 cell of curvature radius and warns under 3 cells
-#   of thickness or radius; docs/validation.md#phase-diagram-sweep):
+#   (vesiflow.model.shapes refuses a family member under 3 cells of thickness or 1 cell of
+#   curvature radius, and warns under 6 and 3 cells; docs/validation.md#phase-diagram-sweep):
 #   oblate spheroids from 0.85 (rim radius c^2/a 3.4 cells; 0.80: 2.7, 0.70: 1.75);
 #   discocytes from 0.58 (4.4 cells across the dimpled centre; 0.55: 2.7 cells, refused; below
 #     0.58 the oblate branch needs >= 72^3 at the largest R0 the box allows, 0.35);
