@@ -26,6 +26,9 @@ the band has distorted by X since the last redistancing), ``--redistance-spread`
 ``--no-thin-safeguard`` redistances everywhere, also in sheets thinner than ~8 cells (the
 experiment behind the safeguard of :mod:`vesiflow.numerics.redistance`; it replaces
 ``redistance.redistance`` in this process by its ``keep_thin=False`` form).
+``--stepping sweep`` takes the default sweep's time stepping from config/config.yaml (the
+selective symbol and ``time_accuracy``: physical time) instead of the isotropic stabiliser at the
+case's fixed gain that the long runs used so far.
 ``--checkpoint PATH`` resumes from / writes a checkpoint (every 300 s); ``--live PATH`` writes each
 diagnostics row to a tab-separated file as it is recorded; ``--summarise PATH`` prints the table of
 such a file (a run still going, or one that stopped) and exits.
@@ -51,6 +54,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+import yaml  # noqa: E402
 
 from _paper_runs import PAPER_CASES, paper_shape  # noqa: E402
 from vesiflow.grid import Grid  # noqa: E402
@@ -66,6 +70,18 @@ CASES = {"prolate": dict(n=32, gain=100.0, t_end=1.0, every=50),
          "sweep": dict(n=64, gain=1000.0, t_end=0.05, every=5)}
 #: the default sweep's run keys (config/config.yaml) for ``--case sweep``
 SWEEP_RUN = dict(stationary_window=0.01, stationary_velocity=0.1, stationary_rate=0.1)
+#: the keys of config/config.yaml that ``--stepping sweep`` takes: the default sweep's time stepping
+SWEEP_STEPPING = ("stabiliser_symbol", "stabiliser_margin", "transport_scheme", "time_accuracy", "dt_gain")
+CONFIG = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "config", "config.yaml")
+
+
+def sweep_stepping(path=CONFIG) -> dict:
+    """The time stepping of the default sweep (``SWEEP_STEPPING`` of the ``model`` and ``run``
+    sections of config/config.yaml): the selective symbol and the time-accurate step."""
+    with open(path) as f:
+        cfg = yaml.safe_load(f)
+    merged = {**cfg.get("model", {}), **cfg.get("run", {})}
+    return {k: merged[k] for k in SWEEP_STEPPING if k in merged}
 
 
 def initial(case, grid, phi0=None, family=None):
@@ -156,6 +172,11 @@ def main(argv=None):
     ap.add_argument("--n", type=int)
     ap.add_argument("--t-end", type=float)
     ap.add_argument("--gain", type=float)
+    ap.add_argument("--stepping", choices=("long-run", "sweep"), default="long-run",
+                    help="long-run: the isotropic stabiliser at the case's fixed gain (the setting of the "
+                         "long runs so far); sweep: the default sweep's time stepping (config/config.yaml: "
+                         "the selective symbol and time_accuracy, so time is physical; --gain then caps "
+                         "the step as dt_gain does)")
     ap.add_argument("--kappa", type=float, default=1.0e6)
     ap.add_argument("--phi0", help="initial level set (.npy on the --n grid; --case thin needs it)")
     ap.add_argument("--redistance-every", type=int, default=0)
@@ -189,13 +210,18 @@ def main(argv=None):
     n, gain, t_end = a.n or c["n"], a.gain or c["gain"], a.t_end or c["t_end"]
     grid = Grid(n)
     phi0 = initial(a.case, grid, a.phi0, (a.family, a.tau, a.r0) if a.family else None)
-    p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, area_constraint=a.kappa,
+    stepping = sweep_stepping() if a.stepping == "sweep" else {}
+    if a.gain:
+        stepping.pop("dt_gain", None)
+    gain = stepping.pop("dt_gain", gain)
+    p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, area_constraint=a.kappa, **stepping,
                diagnostics_every=a.every or c["every"], redistance_every=a.redistance_every,
                redistance_tolerance=a.redistance_tolerance, redistance_spread=a.redistance_spread,
                constraint_area=a.constraint_area, elastic_r0_transport=a.r0_transport_force,
                force_balance=a.force_balance,
                checkpoint_every_seconds=300.0, **(SWEEP_RUN if a.case == "sweep" else {}))
     label = (f"{a.case}{' ' + a.family + ' tau=' + str(a.tau) if a.family else ''} N={n} gain={gain:g} kappa={a.kappa:g} t_end={t_end:g} "
+             + (f"stepping=sweep ({', '.join(f'{k}={v}' for k, v in stepping.items())}) " if a.stepping == "sweep" else "") +
              f"redistance_every={a.redistance_every}" +
              (f" redistance_tolerance={a.redistance_tolerance:g}" if a.redistance_tolerance is not None else "") +
              (" spread" if a.redistance_spread else "") + (" no-thin-safeguard" if a.no_thin_safeguard else "") +
