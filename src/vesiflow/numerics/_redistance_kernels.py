@@ -1,8 +1,10 @@
 """Numba kernels behind :mod:`vesiflow.numerics.redistance` (private).
 
+:func:`quintic_prefilter`: the quintic B-spline coefficients of a 3-D array with mirror ends,
+those of :func:`scipy.ndimage.spline_filter` (order 5, ``mode="mirror"``) to round-off.
+
 :func:`closest_points`: for each listed cell, the closest point on the zero set of the quintic
-B-spline whose coefficients ``coef`` are those of :func:`scipy.ndimage.spline_filter` (order 5,
-``mode="mirror"``), found by Newton's method on the optimality system of
+B-spline whose coefficients are ``coef``, found by Newton's method on the optimality system of
 min ½|y − x|² subject to f(y) = 0,
 
     y − x + λ ∇f(y) = 0,   f(y) = 0,
@@ -37,7 +39,7 @@ TOL = 1e-6
 _CHUNK = 256
 #: LLVM flags of the spline and closest-point kernels: fused multiply-adds only (no reassociation,
 #: no assumptions on NaN or infinity); the closest points move by round-off (< 1e-13 cells)
-#: and the kernel takes ~18 % less time (``bench/redistance.py``)
+#: and the kernel is faster (docs/validation.md#speed-session-20)
 _FAST = {"contract"}
 #: poles of the quintic B-spline's prefilter (Unser 1999; scipy's ``ni_splines.c``)
 QUINTIC_POLES = (-0.4305753470999738, -0.04309628820326465)
@@ -338,8 +340,8 @@ def quintic_prefilter(x):
     """The quintic B-spline coefficients of the 3-D array ``x`` (float64, C-contiguous, at least
     2 points per axis) with mirror boundaries: :func:`scipy.ndimage.spline_filter` of order 5,
     ``mode="mirror"``, to round-off (``tests/numerics/test_redistance.py``), each axis's
-    recursions vectorised over the contiguous axis or over the planes (~7× faster at 80³ on
-    one thread). Returns a new array."""
+    recursions vectorised over the contiguous axis or over the planes rather than line by line
+    (its cost: docs/validation.md#speed-session-20). Returns a new array."""
     c = x.copy()
     gain = 1.0
     for z in QUINTIC_POLES:
