@@ -59,3 +59,40 @@ def test_force_balance_is_checked():
         Params(force_balance="faces", bending_form="variational")
     with pytest.raises(ValueError, match="force_balance = 'faces' needs a normal bending density"):
         Params(force_balance="faces", time_stepping="stabilised", semi_implicit=True)
+
+
+def test_the_face_force_has_no_resultant():
+    """``net_force: removed`` on the faces (:meth:`BandGeometry.face_force`, through
+    :func:`vesiflow.model.stepping.less_resultant`): each face component of the force on an
+    ellipsoid off the grid's symmetry (axes 0.27, 0.22, 0.18, centre off by fractions of a
+    cell) at 24³ sums to zero to round-off (1e-12 of the sum of its magnitudes); with
+    ``net_force: kept`` it does not (the discrete eq-27 force has a resultant there, more than
+    1e-6 of that sum)."""
+    grid = Grid(24)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        phi = shapes.ellipsoid(grid, 0.27, 0.22, 0.18, center=(0.513, 0.488, 0.521))
+    sums = {}
+    for net in ("removed", "kept"):
+        st = Stepper(grid, _default_model(force_balance="faces", net_force=net), threads=1)
+        s = st.initial_state(phi)
+        geo = st.geometry(s)
+        q = geo.normal_stress(st.reference_area)[0]
+        sums[net] = [(abs(float(c.sum())), float(np.abs(c).sum())) for c in geo.face_force(q)]
+    assert all(total <= 1e-12 * size for total, size in sums["removed"])
+    assert max(total / size for total, size in sums["kept"]) > 1e-6
+
+
+def test_less_resultant_removes_the_sum_with_the_weight():
+    """``component − w Σc/Σw`` sums to zero (round-off, 1e-12 of Σ|c|) and is ``component``
+    itself for a vanishing weight; :func:`remove_resultant` applies it per component."""
+    from vesiflow.model.stepping import less_resultant, remove_resultant
+    rng = np.random.default_rng(2)
+    c = rng.standard_normal((7, 8, 9))
+    w = np.abs(rng.standard_normal((7, 8, 9)))
+    out = less_resultant(c, w)
+    assert abs(float(out.sum())) <= 1e-12 * float(np.abs(c).sum())
+    np.testing.assert_allclose(out, c - (c.sum() / w.sum()) * w, rtol=0, atol=1e-15 * float(np.abs(c).max()))
+    assert less_resultant(c, np.zeros_like(w)) is c
+    force = rng.standard_normal((3, 7, 8, 9))
+    np.testing.assert_array_equal(remove_resultant(force, w), np.stack([less_resultant(f, w) for f in force]))

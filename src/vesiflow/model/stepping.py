@@ -655,10 +655,7 @@ class BandGeometry:
             dl = np.zeros((3,) + self.grid.shape)
             dl[(Ellipsis,) + self._exact] = self.geometry.delta_field[self.inner]
             weights = fluid.centers_to_faces(dl, self.params.boundary)
-            for a in range(3):
-                total = float(weights[a].sum())
-                if total > 0:
-                    out[a] -= (float(out[a].sum()) / total) * weights[a]
+            out = [less_resultant(c, w) for c, w in zip(out, weights)]
         return tuple(np.ascontiguousarray(c) for c in out)
 
     def box_force(self, reference_area: float | None = None, area: float | None = None) -> np.ndarray:
@@ -745,11 +742,20 @@ def remove_resultant(force: np.ndarray, delta: np.ndarray) -> np.ndarray:
     the membrane with the weight δ_ε (``force`` ``(3, *shape)``, ``delta`` ``shape``); the
     force itself when δ vanishes everywhere. Internal membrane forces have no resultant in the
     continuous model; the discrete bending force of eq 27 has one (``Params.net_force``)."""
-    weight = float(delta.sum())
-    if weight <= 0:
+    if float(delta.sum()) <= 0:
         return force
-    net = force.reshape(3, -1).sum(axis=1) / weight
-    return force - net[:, None, None, None] * delta
+    return np.stack([less_resultant(c, delta) for c in force])
+
+
+def less_resultant(component: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """``component − w (Σ component / Σ w)``: one component of a force (cells or one face array)
+    less its sum, spread with the weight ``w`` of the same shape; ``component`` itself when w
+    sums to zero. :func:`remove_resultant` per component, and the face form of
+    ``force_balance: faces`` (:meth:`BandGeometry.face_force`)."""
+    total = float(weight.sum())
+    if total <= 0:
+        return component
+    return component - (float(component.sum()) / total) * weight
 
 
 def membrane_force(phi: np.ndarray, grid: Grid, params: Params, r0=None,
