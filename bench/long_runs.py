@@ -207,13 +207,12 @@ def main(argv=None):
     if a.no_thin_safeguard:
         redistance.redistance = functools.partial(redistance.redistance, keep_thin=False)
     c = CASES[a.case]
-    n, gain, t_end = a.n or c["n"], a.gain or c["gain"], a.t_end or c["t_end"]
+    n, t_end = a.n or c["n"], a.t_end or c["t_end"]
     grid = Grid(n)
     phi0 = initial(a.case, grid, a.phi0, (a.family, a.tau, a.r0) if a.family else None)
     stepping = sweep_stepping() if a.stepping == "sweep" else {}
-    if a.gain:
-        stepping.pop("dt_gain", None)
-    gain = stepping.pop("dt_gain", gain)
+    gain = a.gain or stepping.pop("dt_gain", None) or c["gain"]      # --gain, else the config's, else the case's
+    stepping.pop("dt_gain", None)
     p = Params(t_end=t_end, time_stepping="stabilised", dt_gain=gain, area_constraint=a.kappa, **stepping,
                diagnostics_every=a.every or c["every"], redistance_every=a.redistance_every,
                redistance_tolerance=a.redistance_tolerance, redistance_spread=a.redistance_spread,

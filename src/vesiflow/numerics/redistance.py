@@ -169,10 +169,10 @@ def _closest(phi, grid, band_cells, iterations):
     change = regularization.sign_change_cells(phi)
     if not change.any():
         return far, None, None, None, 0.0, 0
-    reach, nearest = _reach(change, band_cells + 1.0)
+    lo, hi = _reach_box(change, band_cells + 1.0)
+    reach, nearest = _reach(change, band_cells + 1.0, (lo, hi))
     # ∇φ on _reach's box: every computed cell is a cell or more inside it (or on a wall, where
     # the whole grid's stencil is one-sided too), so its centred gradient is the whole grid's
-    lo, hi = _reach_box(change, band_cells + 1.0)
     g = _stencils.gradient(phi[tuple(slice(a, b) for a, b in zip(lo, hi))], grid.spacing)
     idx = np.nonzero(reach <= band_cells + 1.0)
     coef = spline_coefficients(phi)
@@ -372,13 +372,14 @@ def _reach_box(change: np.ndarray, cells: float) -> tuple[tuple[int, ...], tuple
     return bounding_box(change, int(np.ceil(cells)) + 1)
 
 
-def _reach(change: np.ndarray, cells: float) -> tuple[np.ndarray, np.ndarray]:
+def _reach(change: np.ndarray, cells: float, box: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(reach, nearest)`` of :func:`scipy.ndimage.distance_transform_edt` of ``~change``
     (the distance in cells to the nearest ``change`` cell and that cell's indices, shape
     ``(3,) + change.shape``), computed on the box ``cells`` + 1 cells around the ``change`` cells
     only: inside it they are the full grid's (every cell within ``cells`` of a change cell is in
-    the box); outside it reach is +inf and nearest −1."""
-    lo, hi = _reach_box(change, cells)
+    the box); outside it reach is +inf and nearest −1. ``box``: :func:`_reach_box` of the same
+    arguments, when the caller has it already."""
+    lo, hi = _reach_box(change, cells) if box is None else box
     box = tuple(slice(a, b) for a, b in zip(lo, hi))
     sub_reach, sub_near = ndimage.distance_transform_edt(~change[box], return_indices=True)
     reach = np.full(change.shape, np.inf)
